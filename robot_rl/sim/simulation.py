@@ -1,0 +1,274 @@
+"""A batch of MuJoCo-Warp worlds with zero-copy torch views.
+
+One ``mujoco.MjModel`` is put on the device once; ``num_envs`` worlds share it. Model fields that
+vary per world (terrain box sizes, masses, friction) are allocated with a leading world dimension
+through ``mujoco_warp.put_model(batch_sizes=...)``.
+
+Invariants a caller can rely on:
+
+* ``step()`` advances every world by ``decimation`` physics steps, then refreshes kinematics
+  (``xpos``, ``site_xpos``, ``subtree_com``, ``cvel``, ``subtree_linvel``/``subtree_angmom``) so that
+  everything read after ``step()`` belongs to the new ``qpos``/``qvel``. On CUDA the whole thing
+  is one captured CUDA graph; on the CPU it is plain kernel launches.
+* Torch tensors in ``self.data`` and ``self.model`` are views of the warp arrays (no copies):
+  writing ``sim.data.ctrl[...]`` is seen by the next ``step()``. Graph capture records array
+  pointers, so the arrays are never reallocated after ``__init__``.
+* torch and warp run on one CUDA stream (torch's current stream is set to warp's), so torch
+  writes before ``step()`` and reads after it need no extra synchronisation.
+* ``check_health()`` reports worlds whose contact or constraint buffers overflowed or whose state
+  is not finite; the environment resets them. Solver-iteration bits are not treated as failures.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Sequence
+
+import mujoco
+import mujoco_warp as mjw
+import torch
+import warp as wp
+
+log = logging.getLogger(__name__)
+
+# Overflow bits that mean the world's physics is wrong (buffers too small), as opposed to the
+# solver stopping at its iteration cap, which is the intended behaviour with few iterations.
+_FATAL_OVERFLOW = int(
+    mjw.OverflowType.NEFC
+    | mjw.OverflowType.NJMAX_NNZ
+    | mjw.OverflowType.BROADPHASE
+    | mjw.OverflowType.NARROWPHASE
+    | mjw.OverflowType.CCD
+)
+
+
+@dataclass
+class SimConfig:
+    """Physics settings of the batched simulation."""
+
+    timestep: float = 0.005
+    """Physics step [s] (numbers page: 0.005)."""
+
+    decimation: int = 4
+    """Physics steps per control step (policy at 1 / (timestep * decimation) Hz)."""
+
+    solver_iterations: int = 10
+    """Newton solver iterations per physics step."""
+
+    ls_iterations: int = 20
+    """Line-search iterations per solver iteration."""
+
+    cone: str = "pyramidal"
+    """Friction cone: 'pyramidal' or 'elliptic'."""
+
+    nconmax: int = 48
+    """Contacts allocated per world (measured worst case for the G1 on boxes is well below this)."""
+
+    njmax: int = 192
+    """Constraint rows allocated per world (pyramidal: 4 rows per contact, plus joint limits)."""
+
+    use_cuda_graph: bool = True
+    """Capture the decimated step as one CUDA graph (ignored on the CPU)."""
+
+    per_world_fields: tuple[str, ...] = (
+        "geom_size",
+        "geom_rbound",
+        "geom_aabb",
+        "geom_friction",
+        "body_mass",
+        "body_ipos",
+        "body_inertia",
+    )
+    """Model fields given a per-world leading dimension, so events and terrain can vary them."""
+
+
+def resolve_device(requested: str | None = None) -> str:
+    """'cuda:0' when a GPU is usable by both torch and warp, else 'cpu'; an explicit request wins."""
+    if requested and requested != "auto":
+        if requested.startswith("cuda") and not torch.cuda.is_available():
+            raise RuntimeError(f"device '{requested}' requested but torch sees no CUDA GPU; use device=cpu")
+        return requested
+    return "cuda:0" if torch.cuda.is_available() else "cpu"
+
+
+class _Views:
+    """Attribute access to torch views of a warp struct's arrays, created lazily and cached."""
+
+    def __init__(self, source, skip: Sequence[str] = ()):
+        self._source = source
+        self._cache: dict[str, torch.Tensor] = {}
+        self._skip = set(skip)
+
+    def __getattr__(self, name: str) -> torch.Tensor:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        cache = self.__dict__["_cache"]
+        if name not in cache:
+            arr = getattr(self.__dict__["_source"], name)
+            if not isinstance(arr, wp.array):
+                raise AttributeError(f"'{name}' is not an array field of {type(self._source).__name__}")
+            cache[name] = wp.to_torch(arr)
+        return cache[name]
+
+
+class Simulation:
+    """``num_envs`` MuJoCo-Warp worlds of one model, stepped together on one device."""
+
+    def __init__(self, mj_model: mujoco.MjModel, num_envs: int, cfg: SimConfig | None = None,
+                 device: str | None = None):
+        self.cfg = cfg = cfg or SimConfig()
+        self.num_envs = num_envs
+        self.device = torch.device(resolve_device(device))
+        self.wp_device = wp.get_device(str(self.device))
+        mj_model.opt.timestep = cfg.timestep
+        mj_model.opt.iterations = cfg.solver_iterations
+        mj_model.opt.ls_iterations = cfg.ls_iterations
+        mj_model.opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
+        mj_model.opt.cone = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL,
+                             "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}[cfg.cone]
+        self.mj_model = mj_model
+        self.mj_data = mujoco.MjData(mj_model)
+        if mj_model.nkey:
+            mujoco.mj_resetDataKeyframe(mj_model, self.mj_data, 0)
+        mujoco.mj_forward(mj_model, self.mj_data)
+
+        with wp.ScopedDevice(self.wp_device):
+            batch = {name: num_envs for name in cfg.per_world_fields}
+            self.wp_model = mjw.put_model(mj_model, batch_sizes=batch)
+            self.wp_data = mjw.put_data(mj_model, self.mj_data, nworld=num_envs,
+                                        nconmax=cfg.nconmax, njmax=cfg.njmax)
+            self._reset_mask_wp = wp.zeros(num_envs, dtype=bool)
+        if self.device.type == "cuda":
+            torch.cuda.set_stream(wp.stream_to_torch(wp.get_stream(self.wp_device)))
+
+        self.data = _Views(self.wp_data)
+        self.model = _Views(self.wp_model)
+        self._reset_mask = wp.to_torch(self._reset_mask_wp)
+        self._step_graph = None
+        self._refresh_graph = None
+        # initial state to restore on reset: the keyframe (or qpos0)
+        self.init_qpos = torch.tensor(self.mj_data.qpos, dtype=torch.float32, device=self.device)
+        self.init_ctrl = torch.tensor(self.mj_data.ctrl, dtype=torch.float32, device=self.device)
+        self._capture()
+
+    # -- stepping ----------------------------------------------------------------------------
+    @property
+    def step_dt(self) -> float:
+        """Control step [s]."""
+        return self.cfg.timestep * self.cfg.decimation
+
+    def _launch_step(self) -> None:
+        for _ in range(self.cfg.decimation):
+            mjw.step(self.wp_model, self.wp_data)
+        self._launch_refresh()
+
+    def _launch_refresh(self) -> None:
+        mjw.kinematics(self.wp_model, self.wp_data)
+        mjw.com_pos(self.wp_model, self.wp_data)
+        mjw.com_vel(self.wp_model, self.wp_data)
+        mjw.subtree_vel(self.wp_model, self.wp_data)
+
+    def _capture(self) -> None:
+        with wp.ScopedDevice(self.wp_device):
+            # one uncaptured pass loads every kernel module (module loads cannot be captured)
+            mjw.forward(self.wp_model, self.wp_data)
+            self._launch_refresh()
+            mjw.reset_data(self.wp_model, self.wp_data, reset=self._reset_mask_wp)
+            if self.device.type == "cuda" and self.cfg.use_cuda_graph:
+                saved = {n: wp.clone(getattr(self.wp_data, n)) for n in ("qpos", "qvel", "ctrl")}
+                self._launch_step()  # warm-up: compiles and loads the step's kernels
+                with wp.ScopedCapture() as cap:
+                    self._launch_step()
+                self._step_graph = cap.graph
+                with wp.ScopedCapture() as cap:
+                    self._launch_refresh()
+                self._refresh_graph = cap.graph
+                for n, arr in saved.items():
+                    wp.copy(getattr(self.wp_data, n), arr)
+            self.forward_kinematics()
+
+    def step(self) -> None:
+        """Advance all worlds by one control step (``decimation`` physics steps)."""
+        with wp.ScopedDevice(self.wp_device):
+            if self._step_graph is not None:
+                wp.capture_launch(self._step_graph)
+            else:
+                self._launch_step()
+
+    def forward_kinematics(self) -> None:
+        """Recompute positions and velocities derived from ``qpos``/``qvel`` (after writing them)."""
+        with wp.ScopedDevice(self.wp_device):
+            if self._refresh_graph is not None:
+                wp.capture_launch(self._refresh_graph)
+            else:
+                self._launch_refresh()
+
+    def physics_step(self) -> None:
+        """One physics step, uncaptured (for tests and plain-MuJoCo comparisons)."""
+        with wp.ScopedDevice(self.wp_device):
+            mjw.step(self.wp_model, self.wp_data)
+
+    # -- resets and health -------------------------------------------------------------------
+    def reset(self, env_ids: torch.Tensor, qpos: torch.Tensor | None = None,
+              qvel: torch.Tensor | None = None) -> None:
+        """Reset the given worlds: clear their data, then set ``qpos``/``qvel`` (default: the keyframe).
+
+        Args:
+            env_ids: ``[k]`` long tensor of world indices.
+            qpos: ``[k, nq]`` or None. qvel: ``[k, nv]`` or None (zeros).
+
+        Kinematics are not refreshed here: call ``forward_kinematics()`` once after all writes.
+        """
+        if env_ids.numel() == 0:
+            return
+        self._reset_mask.zero_()
+        self._reset_mask[env_ids] = True
+        with wp.ScopedDevice(self.wp_device):
+            mjw.reset_data(self.wp_model, self.wp_data, reset=self._reset_mask_wp)
+        d = self.data
+        d.qpos[env_ids] = self.init_qpos if qpos is None else qpos
+        d.qvel[env_ids] = 0.0 if qvel is None else qvel
+        d.ctrl[env_ids] = self.init_ctrl
+        d.overflow[env_ids] = 0
+
+    def check_health(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Find broken worlds after a step.
+
+        Returns:
+            bad: ``[num_envs]`` bool, worlds to reset (buffer overflow or non-finite state).
+            n_overflow: scalar tensor, worlds with a fatal overflow bit.
+            n_nonfinite: scalar tensor, worlds with NaN/inf in qpos or qvel.
+        """
+        d = self.data
+        overflow = (d.overflow & _FATAL_OVERFLOW) != 0
+        nonfinite = ~(torch.isfinite(d.qpos).all(-1) & torch.isfinite(d.qvel).all(-1))
+        return overflow | nonfinite, overflow.sum(), nonfinite.sum()
+
+    def max_contacts_per_world(self) -> torch.Tensor:
+        """Largest number of active contacts in any world (for sizing ``nconmax``); syncs."""
+        nacon = int(wp.to_torch(self.wp_data.nacon)[0].item())
+        if nacon == 0:
+            return torch.zeros((), dtype=torch.long)
+        worldid = wp.to_torch(self.wp_data.contact.worldid)[:nacon].long()
+        return torch.bincount(worldid, minlength=self.num_envs).max()
+
+    def max_constraints_per_world(self) -> torch.Tensor:
+        """Largest number of constraint rows in any world (for sizing ``njmax``)."""
+        return wp.to_torch(self.wp_data.nefc).max()
+
+
+def name_to_ids(model: mujoco.MjModel, obj: mujoco.mjtObj, names: Sequence[str]) -> list[int]:
+    """Ids of named MuJoCo objects, with an error listing what exists when a name is wrong."""
+    ids = []
+    for name in names:
+        i = mujoco.mj_name2id(model, obj, name)
+        if i < 0:
+            kind = str(obj).split(".")[-1]
+            n = {mujoco.mjtObj.mjOBJ_BODY: model.nbody, mujoco.mjtObj.mjOBJ_GEOM: model.ngeom,
+                 mujoco.mjtObj.mjOBJ_SITE: model.nsite, mujoco.mjtObj.mjOBJ_JOINT: model.njnt}.get(obj, 0)
+            valid = [mujoco.mj_id2name(model, obj, k) for k in range(n)]
+            raise KeyError(f"no {kind} named '{name}'; the model has: {valid}")
+        ids.append(i)
+    return ids
+
