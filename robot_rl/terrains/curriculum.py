@@ -1,0 +1,54 @@
+"""Terrain curriculum: per-world difficulty levels promoted by consecutive successes."""
+
+from __future__ import annotations
+
+import torch
+
+from robot_rl.terrains.config import TerrainConfig
+
+
+class TerrainCurriculum:
+    """Per-world level state.
+
+    ``cfg.promote_after`` consecutive successes promote a world one level (the streak then starts
+    over), capped at ``cfg.max_level``; a failure resets the streak; levels never go down.
+    """
+
+    def __init__(self, cfg: TerrainConfig, num_envs: int, device: torch.device | str = "cpu"):
+        self.cfg = cfg
+        self.num_envs = num_envs
+        self.device = torch.device(device)
+        self.levels = torch.full((num_envs,), cfg.init_level, device=self.device, dtype=torch.long)
+        self.streak = torch.zeros(num_envs, device=self.device, dtype=torch.long)
+
+    def update(self, env_ids: torch.Tensor, success: torch.Tensor) -> torch.Tensor:
+        """Record episode outcomes of ``env_ids`` [n] (``success`` [n] bool) and return their new levels."""
+        success = success.to(device=self.device, dtype=torch.bool)
+        streak = torch.where(success, self.streak[env_ids] + 1, 0)
+        promote = streak >= self.cfg.promote_after
+        levels = torch.where(promote, self.levels[env_ids] + 1, self.levels[env_ids]).clamp_max(self.cfg.max_level)
+        self.streak[env_ids] = torch.where(promote, 0, streak)
+        self.levels[env_ids] = levels
+        return levels
+
+    def level_histogram(self) -> torch.Tensor:
+        """[num_levels] fraction of worlds at each level."""
+        counts = torch.bincount(self.levels, minlength=self.cfg.num_levels)
+        return counts.to(torch.float32) / max(self.num_envs, 1)
+
+    def stats(self) -> dict[str, float]:
+        """Scalars for logging: mean and max level, and the fraction of worlds at each level."""
+        hist = self.level_histogram().tolist()
+        out = {
+            "terrain/level_mean": float(self.levels.float().mean()),
+            "terrain/level_max": float(self.levels.max()),
+        }
+        out.update({f"terrain/level_frac_{i}": frac for i, frac in enumerate(hist)})
+        return out
+
+
+def random_levels(
+    cfg: TerrainConfig, n: int, generator: torch.Generator | None = None, device: torch.device | str = "cpu"
+) -> torch.Tensor:
+    """[n] levels drawn uniformly from ``[0, cfg.max_level]`` (training without a curriculum)."""
+    return torch.randint(0, cfg.max_level + 1, (n,), generator=generator, device=device)
