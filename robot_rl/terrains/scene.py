@@ -17,8 +17,9 @@ What the simulation owner calls, in this order:
    ``batch_sizes=terrain_batch_sizes(nworld)`` to ``put_model``). MuJoCo-Warp specialises its
    kernels on these leading dimensions, so they must not change afterwards.
 3. ``writer = StoneWriter(mjm, model, data, cfg)`` once ``data = mujoco_warp.make_data(...)``
-   exists (it keeps zero-copy torch views of the warp arrays; they stay valid inside a
-   captured graph because the arrays are never reallocated).
+   exists. It keeps zero-copy torch views of the warp arrays, so its writes are seen by every
+   later launch, and by graph replays as long as the arrays are not reallocated (only checked
+   on warp's CPU device here, where there are no graphs).
 4. On every reset of ``env_ids``: ``table.generate(env_ids, levels)`` then
    ``writer.write(table, env_ids)``, then place the robot from ``table.spawn_pos_w``. The new
    boxes take effect at the next ``step`` (its kinematics reads ``mocap_pos``); call
