@@ -79,6 +79,7 @@ class SimConfig:
         "body_mass",
         "body_ipos",
         "body_inertia",
+        "body_subtreemass",
     )
     """Model fields given a per-world leading dimension, so events and terrain can vary them."""
 
@@ -144,6 +145,7 @@ class Simulation:
 
         self.data = _Views(self.wp_data)
         self.model = _Views(self.wp_model)
+        self.contact = _Views(self.wp_data.contact)
         self._reset_mask = wp.to_torch(self._reset_mask_wp)
         self._step_graph = None
         self._refresh_graph = None

@@ -1,0 +1,243 @@
+"""``ManagerBasedRLEnv``: the G1 on per-world stepping-stone courses, driven by managers.
+
+One control step (``step_dt = timestep * decimation``):
+
+    action manager -> ctrl            (scale, offset, clip; zero copy into warp)
+    simulation.step()                 (one CUDA graph of ``decimation`` physics steps + kinematics)
+    health check                      (overflow / non-finite worlds are reset, counted and logged)
+    command + reference managers      (planner advances: y_des, T_s, u_des; CLF V, Vdot)
+    termination manager               (terminated vs time-out)
+    reward manager                    (weighted terms, per-term episode sums)
+    reset of finished worlds          (curriculum level, new course, reset events, robot on its spawn)
+    interval events                   (pushes)
+    observation manager               (groups: policy / teacher / critic, noise where configured)
+
+Everything stays on the device as ``[num_envs, ...]`` tensors; there are no per-env Python loops.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import mujoco
+import torch
+
+from robot_rl.assets import g1
+from robot_rl.envs.managers.action_manager import ActionCfg, ActionManager
+from robot_rl.envs.managers.command_manager import CommandManager, VelocityCommandCfg
+from robot_rl.envs.managers.event_manager import EventManager, EventTermCfg
+from robot_rl.envs.managers.observation_manager import ObservationManager, ObsGroupCfg
+from robot_rl.envs.managers.reward_manager import RewardManager, RewardTermCfg
+from robot_rl.envs.managers.terrain_manager import LevelCfg, TerrainManager
+from robot_rl.envs.managers.termination_manager import TerminationManager, TerminationTermCfg
+from robot_rl.envs.robot import Robot
+from robot_rl.sim import SimConfig, Simulation
+from robot_rl.terrains import TerrainConfig, add_stones_to_spec
+from robot_rl.utils.math import quat_from_euler_xyz
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class EnvCfg:
+    """Everything that defines an environment; tasks are instances of this."""
+
+    num_envs: int = 4096
+    """Number of parallel worlds."""
+
+    seed: int = 42
+    """Seed of torch's generators used by the env (courses, events, commands)."""
+
+    episode_length_s: float = 30.0
+    """Safety time limit [s] (a time-out, bootstrapped). Courses normally end by success or failure."""
+
+    sim: SimConfig = field(default_factory=SimConfig)
+    """Physics settings."""
+
+    robot: g1.G1Config = field(default_factory=g1.G1Config)
+    """How the G1 is built."""
+
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    """Course generation, curriculum constants and height scan."""
+
+    levels: LevelCfg = field(default_factory=LevelCfg)
+    """How terrain levels are chosen on reset (curriculum, random, fixed)."""
+
+    actions: ActionCfg = field(default_factory=ActionCfg)
+    """Joint position action settings."""
+
+    commands: VelocityCommandCfg = field(default_factory=VelocityCommandCfg)
+    """Velocity command ranges."""
+
+    reference: dict | None = None
+    """Stepping-planner settings (``PlannerConfig`` fields); None runs without the planner."""
+
+    observations: dict[str, ObsGroupCfg] = field(default_factory=dict)
+    """Observation groups by name (e.g. 'policy', 'teacher', 'critic')."""
+
+    rewards: dict[str, RewardTermCfg] = field(default_factory=dict)
+    """Reward terms by name."""
+
+    terminations: dict[str, TerminationTermCfg] = field(default_factory=dict)
+    """Termination terms by name."""
+
+    events: dict[str, EventTermCfg] = field(default_factory=dict)
+    """Startup, reset and interval events by name."""
+
+
+def build_scene(cfg: EnvCfg) -> mujoco.MjModel:
+    """Compile the G1 plus the K stone boxes and the floor into one ``MjModel``."""
+    spec = g1.build_g1_spec(cfg.robot)
+    add_stones_to_spec(spec, cfg.terrain)
+    g1.add_default_keyframe(spec, cfg.robot)
+    return spec.compile()
+
+
+class ManagerBasedRLEnv:
+    """Batched RL environment (rsl-rl style: ``step(actions) -> obs, rew, dones, extras``)."""
+
+    def __init__(self, cfg: EnvCfg, device: str | None = None):
+        self.cfg = cfg
+        self.num_envs = cfg.num_envs
+        self.seed = cfg.seed
+        torch.manual_seed(cfg.seed)
+        self.mj_model = build_scene(cfg)
+        self.sim = Simulation(self.mj_model, cfg.num_envs, cfg.sim, device)
+        self.device = self.sim.device
+        self.step_dt = self.sim.step_dt
+        self.physics_dt = cfg.sim.timestep
+        self.max_episode_length = int(round(cfg.episode_length_s / self.step_dt))
+        self.robot = Robot(self.sim)
+
+        n, dev = self.num_envs, self.device
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
+        self.reset_buf = torch.ones(n, dtype=torch.bool, device=dev)
+        self.common_step_counter = 0
+        self.extras: dict = {}
+        self._health_counts = {"overflow": torch.zeros((), device=dev, dtype=torch.long),
+                               "nonfinite": torch.zeros((), device=dev, dtype=torch.long)}
+
+        # Order matters: terms may read state owned by earlier managers.
+        self.terrain = TerrainManager(cfg.terrain, cfg.levels, self)
+        self.command_manager = CommandManager(cfg.commands, self)
+        self.action_manager = ActionManager(cfg.actions, self)
+        self.reference = None
+        if cfg.reference is not None:
+            from robot_rl.envs.managers.reference_manager import ReferenceManager
+
+            self.reference = ReferenceManager(cfg.reference, self)
+        self.termination_manager = TerminationManager(cfg.terminations, self)
+        self.reward_manager = RewardManager(cfg.rewards, self)
+        self.event_manager = EventManager(cfg.events, self)
+        self.observation_manager = ObservationManager(cfg.observations, self)
+
+        self.event_manager.apply("startup")
+        all_ids = torch.arange(n, device=dev)
+        self._reset_envs(all_ids, success=None)
+        self.sim.forward_kinematics()
+        self._post_reset(all_ids)
+        self.obs_buf = self.observation_manager.compute()
+        log.info("env ready: %d worlds on %s, obs groups %s, %d actions, dt %.3f s",
+                 n, dev, self.observation_manager.group_dims, self.num_actions, self.step_dt)
+
+    # -- properties -----------------------------------------------------------------------------
+    @property
+    def num_actions(self) -> int:
+        return self.action_manager.action_dim
+
+    @property
+    def episode_time_s(self) -> torch.Tensor:
+        """Time since the episode started [num_envs] s."""
+        return self.episode_length_buf.float() * self.step_dt
+
+    # -- stepping -------------------------------------------------------------------------------
+    def step(self, action: torch.Tensor):
+        """Advance one control step. Returns ``(obs groups, reward [N], done [N] bool, extras)``."""
+        self.action_manager.process(action)
+        self.sim.step()
+        self.episode_length_buf += 1
+        self.common_step_counter += 1
+
+        bad, n_overflow, n_nonfinite = self.sim.check_health()
+        self._health_counts["overflow"] += n_overflow
+        self._health_counts["nonfinite"] += n_nonfinite
+
+        self.command_manager.step(self.step_dt)
+        if self.reference is not None:
+            self.reference.update()
+
+        done = self.termination_manager.compute()
+        time_outs = self.termination_manager.time_outs | (self.episode_length_buf >= self.max_episode_length)
+        done = done | time_outs | bad
+        reward = self.reward_manager.compute(self.step_dt)
+        # a broken world's reward is meaningless; zero it rather than feed NaNs to PPO
+        reward = torch.where(bad | ~torch.isfinite(reward), torch.zeros_like(reward), reward)
+        self.reset_buf = done
+
+        self.extras = {"time_outs": time_outs & ~bad, "log": {}}
+        reset_ids = done.nonzero(as_tuple=False).squeeze(-1)
+        if reset_ids.numel() > 0:
+            success = self._episode_success(reset_ids)
+            self.extras["log"].update(self._episode_log(reset_ids, success))
+            self._reset_envs(reset_ids, success)
+            self.sim.forward_kinematics()
+            self._post_reset(reset_ids)
+
+        self.event_manager.apply("interval", dt=self.step_dt)
+        self.obs_buf = self.observation_manager.compute()
+        self.extras["log"]["Health/overflow_resets"] = self._health_counts["overflow"].float()
+        self.extras["log"]["Health/nonfinite_resets"] = self._health_counts["nonfinite"].float()
+        return self.obs_buf, reward, done, self.extras
+
+    def get_observations(self) -> dict[str, torch.Tensor]:
+        return self.obs_buf
+
+    def reset(self):
+        """Reset every world (new courses at their current levels)."""
+        all_ids = torch.arange(self.num_envs, device=self.device)
+        self._reset_envs(all_ids, success=None)
+        self.sim.forward_kinematics()
+        self._post_reset(all_ids)
+        self.obs_buf = self.observation_manager.compute()
+        return self.obs_buf, self.extras
+
+    # -- resets ---------------------------------------------------------------------------------
+    def _episode_success(self, env_ids: torch.Tensor) -> torch.Tensor:
+        """Whether the stance foot got past the success line (``goal_x``), ``[k]`` bool."""
+        foot_x = self.robot.foot_pos_w[env_ids, :, 0].min(dim=-1).values
+        return foot_x >= self.terrain.table.goal_x[env_ids]
+
+    def _episode_log(self, env_ids: torch.Tensor, success: torch.Tensor) -> dict:
+        out = self.reward_manager.reset(env_ids, self.episode_time_s)
+        out.update(self.termination_manager.log(env_ids))
+        out["Episode/success_rate"] = success.float().mean()
+        out["Episode/length_s"] = self.episode_time_s[env_ids].mean()
+        spawn_x = self.terrain.table.spawn_pos_w[env_ids, 0]
+        out["Episode/distance_m"] = (self.robot.root_pos_w[env_ids, 0] - spawn_x).mean()
+        out.update(self.terrain.log())
+        return out
+
+    def _reset_envs(self, env_ids: torch.Tensor, success: torch.Tensor | None) -> None:
+        self.terrain.reset(env_ids, success)
+        qpos = self.sim.init_qpos.expand(env_ids.numel(), -1).clone()
+        qpos[:, 0:3] = self.terrain.table.spawn_pos_w[env_ids] + torch.tensor(
+            (0.0, 0.0, self.cfg.robot.pelvis_height), device=self.device)
+        qpos[:, 3:7] = quat_from_euler_xyz(*(torch.zeros(env_ids.numel(), device=self.device),) * 3)
+        self.sim.reset(env_ids, qpos=qpos)
+        self.episode_length_buf[env_ids] = 0
+        self.action_manager.reset(env_ids)
+        self.command_manager.reset(env_ids)
+        self.event_manager.apply("reset", env_ids)
+
+    def _post_reset(self, env_ids: torch.Tensor) -> None:
+        """Resets that need the new kinematics (planner initial state, term histories)."""
+        if self.reference is not None:
+            self.reference.reset(env_ids)
+        self.termination_manager.reset(env_ids)
+        if env_ids.numel() == self.num_envs:
+            self.reward_manager.reset(env_ids, self.episode_time_s)
+        self.observation_manager.reset(env_ids)
+
+    def close(self) -> None:
+        pass

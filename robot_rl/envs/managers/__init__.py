@@ -1,0 +1,1 @@
+"""Managers of a ``ManagerBasedRLEnv``: each owns one kind of term and runs them in batch."""

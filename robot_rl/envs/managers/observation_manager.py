@@ -1,0 +1,79 @@
+"""Observation groups: each a concatenation of terms with optional scale, clip and uniform noise."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+
+from robot_rl.envs.managers.terms import Term, TermCfg
+
+
+@dataclass
+class ObsTermCfg(TermCfg):
+    """One observation term."""
+
+    scale: float = 1.0
+    """Multiplier applied after the term (before noise)."""
+
+    noise: float = 0.0
+    """Half-width of additive uniform noise U(-noise, noise), applied only if the group enables noise."""
+
+    clip: float | None = None
+    """Clip to +/- this after noise; None disables."""
+
+
+@dataclass
+class ObsGroupCfg:
+    """An observation group (one entry of the TensorDict handed to rsl-rl)."""
+
+    terms: dict[str, ObsTermCfg] = field(default_factory=dict)
+    """Terms in concatenation order."""
+
+    enable_noise: bool = False
+    """Add each term's noise (finetune stage) or not (teacher, distillation, evaluation)."""
+
+
+class ObservationManager:
+    """Computes every group as ``[num_envs, dim]`` float32 tensors."""
+
+    def __init__(self, cfg: dict[str, ObsGroupCfg], env):
+        self.cfg = cfg
+        self.env = env
+        self.groups = {g: [(Term("obs", name, tc, env), tc) for name, tc in gc.terms.items()]
+                       for g, gc in cfg.items()}
+        self._dims: dict[str, int] | None = None
+
+    def compute(self) -> dict[str, torch.Tensor]:
+        out = {}
+        for group, terms in self.groups.items():
+            noisy = self.cfg[group].enable_noise
+            parts = []
+            for term, tc in terms:
+                x = term().reshape(self.env.num_envs, -1).float()
+                if tc.scale != 1.0:
+                    x = x * tc.scale
+                if noisy and tc.noise > 0.0:
+                    x = x + (torch.rand_like(x) * 2.0 - 1.0) * tc.noise
+                if tc.clip is not None:
+                    x = x.clamp(-tc.clip, tc.clip)
+                parts.append(x)
+            out[group] = torch.cat(parts, dim=-1)
+        if self._dims is None:
+            self._dims = {g: v.shape[-1] for g, v in out.items()}
+        return out
+
+    @property
+    def group_dims(self) -> dict[str, int]:
+        if self._dims is None:
+            self.compute()
+        return dict(self._dims)
+
+    def term_dims(self, group: str) -> dict[str, int]:
+        """Width of each term of a group (for documentation and tests)."""
+        return {t.name: t().reshape(self.env.num_envs, -1).shape[-1] for t, _ in self.groups[group]}
+
+    def reset(self, env_ids: torch.Tensor) -> None:
+        for terms in self.groups.values():
+            for term, _ in terms:
+                term.reset(env_ids)

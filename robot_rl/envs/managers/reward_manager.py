@@ -1,0 +1,50 @@
+"""Weighted reward terms; per-term episode sums for logging."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from robot_rl.envs.managers.terms import Term, TermCfg
+
+
+@dataclass
+class RewardTermCfg(TermCfg):
+    """One reward term: ``weight * func(env, **params) * step_dt``."""
+
+    weight: float = 0.0
+    """Weight (negative for penalties). Zero-weight terms are skipped entirely."""
+
+
+class RewardManager:
+    """Sums ``weight * term * step_dt`` over terms; rewards are per control step."""
+
+    def __init__(self, cfg: dict[str, RewardTermCfg], env):
+        self.env = env
+        self.terms = [(Term("reward", name, tc, env), tc.weight) for name, tc in cfg.items() if tc.weight != 0.0]
+        n = env.num_envs
+        self.reward = torch.zeros(n, device=env.device)
+        self.episode_sums = {t.name: torch.zeros(n, device=env.device) for t, _ in self.terms}
+        self.step_values = {t.name: torch.zeros(n, device=env.device) for t, _ in self.terms}
+
+    def compute(self, dt: float) -> torch.Tensor:
+        self.reward.zero_()
+        for term, weight in self.terms:
+            value = term() * (weight * dt)
+            self.step_values[term.name].copy_(value)
+            self.episode_sums[term.name] += value
+            self.reward += value
+        return self.reward
+
+    def reset(self, env_ids: torch.Tensor, episode_length_s: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Episode means per second of the finished episodes (``Episode_Reward/<term>``), then clear."""
+        log = {}
+        if env_ids.numel():
+            dur = episode_length_s[env_ids].clamp_min(1e-6)
+            for name, sums in self.episode_sums.items():
+                log[f"Episode_Reward/{name}"] = (sums[env_ids] / dur).mean()
+                sums[env_ids] = 0.0
+        for term, _ in self.terms:
+            term.reset(env_ids)
+        return log

@@ -1,0 +1,81 @@
+"""Per-world courses: generation on reset, the curriculum, writes into the simulation, height scans."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import torch
+
+from robot_rl.terrains import (
+    CourseTable,
+    HeightScanner,
+    StoneWriter,
+    TerrainConfig,
+    TerrainCurriculum,
+    terrain_height,
+)
+from robot_rl.terrains.curriculum import random_levels
+
+
+@dataclass
+class LevelCfg:
+    """How each world's difficulty level is chosen when its course is regenerated."""
+
+    mode: Literal["curriculum", "random", "fixed"] = "curriculum"
+    """'curriculum': promote after consecutive successes (never demote); 'random': uniform over
+    [0, max_level] (distillation); 'fixed': every world at ``fixed_level`` (evaluation)."""
+
+    fixed_level: int = 0
+    """Level used in 'fixed' mode."""
+
+
+class TerrainManager:
+    """Owns the ``CourseTable`` of every world and keeps the simulation's stone boxes in sync."""
+
+    def __init__(self, cfg: TerrainConfig, level_cfg: LevelCfg, env):
+        self.cfg = cfg
+        self.level_cfg = level_cfg
+        self.env = env
+        n, dev = env.num_envs, env.device
+        self.table = CourseTable(cfg, n, dev)
+        self.curriculum = TerrainCurriculum(cfg, n, dev)
+        self.writer = StoneWriter(env.sim.mj_model, env.sim.wp_model, env.sim.wp_data, cfg)
+        self.scanner = HeightScanner(cfg.height_scan, dev)
+        self.generator = torch.Generator(device=dev)
+        self.generator.manual_seed(env.seed + 17)
+
+    def levels_for(self, env_ids: torch.Tensor, success: torch.Tensor | None) -> torch.Tensor:
+        mode = self.level_cfg.mode
+        if mode == "curriculum":
+            if success is None:
+                return self.curriculum.levels[env_ids]
+            return self.curriculum.update(env_ids, success)
+        if mode == "random":
+            return random_levels(self.cfg, env_ids.numel(), self.generator, self.env.device)
+        return torch.full((env_ids.numel(),), self.level_cfg.fixed_level, device=self.env.device, dtype=torch.long)
+
+    def reset(self, env_ids: torch.Tensor, success: torch.Tensor | None = None) -> None:
+        """New courses for ``env_ids`` [k]; ``success`` [k] bool of the episodes that just ended."""
+        levels = self.levels_for(env_ids, success)
+        self.table.generate(env_ids, levels, generator=self.generator)
+        self.writer.write(self.table, env_ids)
+
+    def height_scan(self, pos_w: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+        """Height scan observation ``[num_envs, 121]`` (sensor z - hit z - 0.5, clipped)."""
+        return self.scanner(pos_w, yaw, self.table)
+
+    def log(self) -> dict[str, torch.Tensor | float]:
+        out = {}
+        levels = self.levels_now()
+        out["Terrain/level_mean"] = levels.float().mean()
+        out["Terrain/level_max"] = levels.max().float()
+        return out
+
+    def levels_now(self) -> torch.Tensor:
+        """Level each world's current course was drawn at ``[num_envs]``."""
+        return self.table.level
+
+    def scanner_height_at(self, points_w: torch.Tensor) -> torch.Tensor:
+        """Terrain height [m] under arbitrary points ``[num_envs, P, 2 or 3]`` -> ``[num_envs, P]``."""
+        return terrain_height(points_w, self.table, floor_z=self.cfg.height_scan.floor_z)

@@ -1,0 +1,50 @@
+"""rsl-rl ``VecEnv`` adapter: observation groups as a ``TensorDict``, time-outs and logs in ``extras``."""
+
+from __future__ import annotations
+
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
+
+
+class RslRlVecEnv(VecEnv):
+    """Wraps a ``ManagerBasedRLEnv`` for rsl-rl's runners (no copies; tensors stay on the device)."""
+
+    def __init__(self, env: ManagerBasedRLEnv, clip_actions: float | None = None):
+        self.env = env
+        self.num_envs = env.num_envs
+        self.num_actions = env.num_actions
+        self.max_episode_length = env.max_episode_length
+        self.device = env.device
+        self.cfg = env.cfg
+        self.clip_actions = clip_actions
+
+    @property
+    def episode_length_buf(self) -> torch.Tensor:
+        return self.env.episode_length_buf
+
+    @episode_length_buf.setter
+    def episode_length_buf(self, value: torch.Tensor) -> None:
+        # rsl-rl randomises episode lengths at start-up (init_at_random_ep_len)
+        self.env.episode_length_buf.copy_(value)
+
+    def _wrap(self, obs: dict[str, torch.Tensor]) -> TensorDict:
+        return TensorDict(obs, batch_size=[self.num_envs], device=self.device)
+
+    def get_observations(self) -> TensorDict:
+        return self._wrap(self.env.get_observations())
+
+    def step(self, actions: torch.Tensor):
+        if self.clip_actions is not None:
+            actions = actions.clamp(-self.clip_actions, self.clip_actions)
+        obs, rew, done, extras = self.env.step(actions)
+        return self._wrap(obs), rew, done.to(torch.long), extras
+
+    def reset(self):
+        obs, extras = self.env.reset()
+        return self._wrap(obs), extras
+
+    def close(self) -> None:
+        self.env.close()
