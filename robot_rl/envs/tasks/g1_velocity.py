@@ -14,6 +14,7 @@ from robot_rl.envs.managers.observation_manager import ObsGroupCfg, ObsTermCfg
 from robot_rl.envs.managers.reward_manager import RewardTermCfg
 from robot_rl.envs.managers.termination_manager import TerminationTermCfg
 from robot_rl.terrains import TerrainType
+from robot_rl.training.agent_cfg import AgentCfg
 
 
 def proprioception_terms() -> dict[str, ObsTermCfg]:
@@ -126,3 +127,8 @@ def g1_stones_baseline_cfg() -> EnvCfg:
     cfg.commands.resample_s = 0.0
     cfg.observations["policy"].enable_noise = True
     return cfg
+
+
+def baseline_agent_cfg() -> AgentCfg:
+    """PPO with the teacher-column hyperparameters; actor on 'policy', critic on 'critic'."""
+    return AgentCfg(runner="ppo", max_iterations=2000, obs_groups={"actor": ["policy"], "critic": ["critic"]})

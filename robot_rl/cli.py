@@ -1,0 +1,84 @@
+"""``robot-rl`` command line: ``robot-rl <command> [config.yaml ...] [key=value ...]``.
+
+Commands:
+    train     train one stage (PPO or distillation) of a task
+    list      list the registered tasks
+    help      show every config key of ``train`` with its type, default and doc
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+
+from robot_rl.config import ConfigError, format_help
+
+log = logging.getLogger("robot_rl")
+
+
+def _split_args(args: list[str]) -> tuple[list[str], list[str]]:
+    yamls = [a for a in args if a.endswith((".yaml", ".yml")) and "=" not in a]
+    overrides = [a for a in args if a not in yamls]
+    bad = [a for a in overrides if "=" not in a and not a.startswith("~")]
+    if bad:
+        raise ConfigError(f"arguments must be yaml files or key=value overrides, got {bad}")
+    return yamls, overrides
+
+
+def _setup_logging() -> None:
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+                        datefmt="%H:%M:%S")
+    import warp as wp
+
+    wp.config.quiet = True
+
+
+def cmd_train(args: list[str]) -> int:
+    from robot_rl.training.train import resolve_train_cfg, train
+
+    yamls, overrides = _split_args(args)
+    cfg = resolve_train_cfg(yamls, overrides)
+    train(cfg)
+    return 0
+
+
+def cmd_list(args: list[str]) -> int:
+    from robot_rl.envs.tasks import task_names
+
+    for name in task_names():
+        print(name)
+    return 0
+
+
+def cmd_help(args: list[str]) -> int:
+    from robot_rl.training.train import resolve_train_cfg, TrainCfg
+
+    yamls, overrides = _split_args(args)
+    cfg = resolve_train_cfg(yamls, overrides)
+    print(format_help(TrainCfg))
+    del cfg
+    return 0
+
+
+COMMANDS = {"train": cmd_train, "list": cmd_list, "help": cmd_help}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(__doc__)
+        return 0
+    command, rest = argv[0], argv[1:]
+    if command not in COMMANDS:
+        print(f"unknown command '{command}'; commands: {sorted(COMMANDS)}", file=sys.stderr)
+        return 2
+    _setup_logging()
+    try:
+        return COMMANDS[command](rest)
+    except (ConfigError, KeyError, FileNotFoundError) as err:
+        log.error("%s", err)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

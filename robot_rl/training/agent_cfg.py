@@ -1,0 +1,128 @@
+"""Typed rsl-rl runner configurations (converted to the plain dicts rsl-rl expects)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+
+@dataclass
+class PolicyCfg:
+    """An MLP model (actor, critic, student or teacher)."""
+
+    hidden_dims: tuple[int, ...] = (512, 256, 128)
+    """Hidden layer widths (numbers page: 512-256-128)."""
+
+    activation: str = "elu"
+    """Activation function name understood by rsl-rl."""
+
+    obs_normalization: bool = True
+    """Running mean/std normalisation of the model's inputs."""
+
+    init_std: float | None = 1.0
+    """Initial action std of a Gaussian output; None for deterministic models (critic)."""
+
+
+@dataclass
+class PPOCfg:
+    """PPO hyperparameters (numbers page, teacher column by default)."""
+
+    num_learning_epochs: int = 5
+    num_mini_batches: int = 4
+    clip_param: float = 0.2
+    gamma: float = 0.99
+    lam: float = 0.95
+    value_loss_coef: float = 1.0
+    entropy_coef: float = 0.008
+    learning_rate: float = 1e-3
+    max_grad_norm: float = 1.0
+    use_clipped_value_loss: bool = True
+    schedule: Literal["adaptive", "fixed"] = "adaptive"
+    desired_kl: float = 0.01
+
+
+@dataclass
+class DistillationCfg:
+    """Behaviour-cloning hyperparameters (numbers page, distillation column)."""
+
+    num_learning_epochs: int = 10
+    gradient_length: int = 2
+    learning_rate: float = 5e-4
+    max_grad_norm: float = 2.0
+    loss_type: Literal["mse", "huber"] = "huber"
+
+
+@dataclass
+class AgentCfg:
+    """One training stage's runner settings."""
+
+    runner: Literal["ppo", "distillation"] = "ppo"
+    """rsl-rl runner: OnPolicyRunner (PPO) or DistillationRunner."""
+
+    max_iterations: int = 2000
+    """Learning iterations of this run."""
+
+    num_steps_per_env: int = 24
+    """Rollout length per iteration (numbers page: 24 for PPO, 120 for distillation)."""
+
+    save_interval: int = 100
+    """Checkpoint every this many iterations (and always at the end)."""
+
+    experiment_name: str = ""
+    """Folder under the log root; empty uses the task name."""
+
+    obs_groups: dict[str, list[str]] = field(default_factory=lambda: {"actor": ["policy"], "critic": ["critic"]})
+    """Which env observation groups feed which model (rsl-rl obs_groups)."""
+
+    actor: PolicyCfg = field(default_factory=PolicyCfg)
+    """Actor (PPO) or student (distillation)."""
+
+    critic: PolicyCfg = field(default_factory=lambda: PolicyCfg(init_std=None))
+    """Critic (PPO) or teacher (distillation; then init_std is the teacher's)."""
+
+    ppo: PPOCfg = field(default_factory=PPOCfg)
+    """PPO settings (runner='ppo')."""
+
+    distillation: DistillationCfg = field(default_factory=DistillationCfg)
+    """Distillation settings (runner='distillation')."""
+
+    torch_compile_mode: str | None = None
+    """rsl-rl's torch.compile mode for the update (e.g. 'max-autotune-no-cudagraphs'); None is eager."""
+
+    init_at_random_ep_len: bool = False
+    """Start episodes at random lengths (spreads resets over time)."""
+
+
+def _model_dict(cfg: PolicyCfg, stochastic: bool) -> dict:
+    out = {
+        "class_name": "rsl_rl.models.MLPModel",
+        "hidden_dims": list(cfg.hidden_dims),
+        "activation": cfg.activation,
+        "obs_normalization": cfg.obs_normalization,
+    }
+    if stochastic and cfg.init_std is not None:
+        out["distribution_cfg"] = {"class_name": "rsl_rl.modules.GaussianDistribution", "init_std": cfg.init_std,
+                                   "std_type": "scalar"}
+    return out
+
+
+def to_rsl_rl(cfg: AgentCfg) -> dict:
+    """The plain-dict configuration that rsl-rl's runners take."""
+    base = {
+        "num_steps_per_env": cfg.num_steps_per_env,
+        "save_interval": cfg.save_interval,
+        "obs_groups": {k: list(v) for k, v in cfg.obs_groups.items()},
+        "logger": "tensorboard",
+        "check_for_nan": False,  # the env resets non-finite worlds itself; this check syncs every step
+        "torch_compile_mode": cfg.torch_compile_mode,
+    }
+    if cfg.runner == "ppo":
+        ppo = dict(vars(cfg.ppo))
+        base["algorithm"] = {"class_name": "rsl_rl.algorithms.PPO", **ppo}
+        base["actor"] = _model_dict(cfg.actor, stochastic=True)
+        base["critic"] = _model_dict(cfg.critic, stochastic=False)
+    else:
+        base["algorithm"] = {"class_name": "rsl_rl.algorithms.Distillation", **vars(cfg.distillation)}
+        base["student"] = _model_dict(cfg.actor, stochastic=True)
+        base["teacher"] = _model_dict(cfg.critic, stochastic=True)
+    return base

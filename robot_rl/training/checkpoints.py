@@ -1,0 +1,57 @@
+"""Checkpoint files: atomic writes, discovery of the latest one, clear errors when missing."""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+from pathlib import Path
+
+import torch
+
+_MODEL_RE = re.compile(r"model_(\d+)\.pt$")
+
+
+def atomic_torch_save(obj, path: str | os.PathLike) -> Path:
+    """``torch.save`` to a temporary file in the same folder, fsync, then rename over ``path``.
+
+    A crash mid-write leaves the previous checkpoint intact, never a truncated one.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            torch.save(obj, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def latest_checkpoint(run_dir: str | os.PathLike) -> Path | None:
+    """The ``model_<it>.pt`` with the highest iteration in ``run_dir``, or None."""
+    run_dir = Path(run_dir)
+    best, best_it = None, -1
+    for p in run_dir.glob("model_*.pt"):
+        m = _MODEL_RE.search(p.name)
+        if m and int(m.group(1)) > best_it:
+            best, best_it = p, int(m.group(1))
+    return best
+
+
+def resolve_checkpoint(path: str | os.PathLike) -> Path:
+    """A checkpoint file, or the latest one in a run folder; errors say what was looked for."""
+    p = Path(path)
+    if p.is_dir():
+        found = latest_checkpoint(p)
+        if found is None:
+            raise FileNotFoundError(f"no model_<iteration>.pt checkpoint in run folder {p}")
+        return found
+    if not p.is_file():
+        raise FileNotFoundError(f"checkpoint {p} does not exist (give a model_<it>.pt file or a run folder)")
+    return p

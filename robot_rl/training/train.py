@@ -1,0 +1,179 @@
+"""One training run: resolve the config, build the env and the rsl-rl runner, learn, checkpoint.
+
+Run folders are ``<log_root>/<experiment>/<YYYY-mm-dd_HH-MM-SS>[_<run_name>]/`` and hold the resolved
+``config.yaml``, tensorboard events and ``model_<it>.pt`` checkpoints (written atomically).
+``resume=<run folder or checkpoint>`` continues a run in its own folder up to ``agent.max_iterations``.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+
+from robot_rl.config import ConfigError, apply_overrides, from_dict, load_yaml, merge, save_yaml, to_dict
+from robot_rl.envs.manager_based_env import EnvCfg, ManagerBasedRLEnv
+from robot_rl.envs.tasks import agent_cfg_factory, task_cfg_factory, task_names
+from robot_rl.envs.vecenv import RslRlVecEnv
+from robot_rl.sim import resolve_device
+from robot_rl.training.agent_cfg import AgentCfg, to_rsl_rl
+from robot_rl.training.checkpoints import resolve_checkpoint
+from robot_rl.training.runners import BCRunner, PPORunner
+
+log = logging.getLogger(__name__)
+
+CPU_NUM_ENVS = 8
+"""Worlds used on a CPU-only machine when ``env.num_envs`` is not set explicitly."""
+CPU_MAX_ITERATIONS = 3
+"""Iterations on a CPU-only machine when ``agent.max_iterations`` is not set explicitly."""
+
+
+@dataclass
+class TrainCfg:
+    """A training run: which task, on which device, where to log, and the env and agent settings."""
+
+    task: str = "G1-Flat-Baseline"
+    """Registered task name (see ``robot-rl list``)."""
+
+    device: str = "auto"
+    """'auto' (GPU if present, else CPU), 'cpu' or 'cuda:<i>'."""
+
+    seed: int = 42
+    """Seed of torch, the env and the runner."""
+
+    log_root: str = "logs"
+    """Folder that holds one sub-folder per experiment."""
+
+    run_name: str = ""
+    """Suffix of the run folder name."""
+
+    resume: str | None = None
+    """Run folder or checkpoint to continue from (in that run's folder)."""
+
+    init_checkpoint: str | None = None
+    """Checkpoint whose weights start a new run (no optimiser state, iteration 0)."""
+
+    env: EnvCfg = field(default_factory=EnvCfg)
+    """Environment settings (defaults come from the task)."""
+
+    agent: AgentCfg = field(default_factory=AgentCfg)
+    """Runner settings (defaults come from the task)."""
+
+
+def _task_from(yaml_layers: list[dict], overrides: list[str]) -> str:
+    task = TrainCfg.task
+    for layer in yaml_layers:
+        task = layer.get("task", task)
+    for o in overrides:
+        if o.startswith("task="):
+            task = o.split("=", 1)[1]
+    if task not in task_names():
+        raise ConfigError(f"unknown task '{task}'; tasks: {task_names()}")
+    return task
+
+
+def resolve_train_cfg(yaml_paths: list[str | Path] = (), overrides: list[str] = ()) -> TrainCfg:
+    """Task defaults, then each yaml file, then ``key=value`` overrides; validated.
+
+    On a CPU-only machine ``env.num_envs`` and ``agent.max_iterations`` shrink to a miniature run
+    unless the yaml files or overrides set them.
+    """
+    overrides = list(overrides)
+    layers = [load_yaml(p) for p in yaml_paths]
+    task = _task_from(layers, overrides)
+    base = {"task": task, "env": to_dict(task_cfg_factory(task)()), "agent": to_dict(agent_cfg_factory(task)())}
+    for layer in layers:
+        base = merge(base, layer)
+    cfg = from_dict(TrainCfg, apply_overrides(base, overrides, cls=TrainCfg))
+    explicit = {o.split("=", 1)[0] for o in overrides} | _flat_keys(layers)
+    if resolve_device(cfg.device) == "cpu":
+        if "env.num_envs" not in explicit:
+            cfg.env.num_envs = CPU_NUM_ENVS
+        if "agent.max_iterations" not in explicit:
+            cfg.agent.max_iterations = CPU_MAX_ITERATIONS
+    return cfg
+
+
+def _flat_keys(layers: list[dict]) -> set[str]:
+    keys: set[str] = set()
+
+    def walk(d: dict, prefix: str) -> None:
+        for k, v in d.items():
+            keys.add(prefix + k)
+            if isinstance(v, dict):
+                walk(v, prefix + k + ".")
+
+    for layer in layers:
+        walk(layer, "")
+    return keys
+
+
+def make_run_dir(cfg: TrainCfg) -> Path:
+    if cfg.resume:
+        ckpt = resolve_checkpoint(cfg.resume)
+        return ckpt.parent
+    stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
+    name = stamp + (f"_{cfg.run_name}" if cfg.run_name else "")
+    run_dir = Path(cfg.log_root) / (cfg.agent.experiment_name or cfg.task) / name
+    run_dir.mkdir(parents=True, exist_ok=False)
+    return run_dir
+
+
+def build_runner(cfg: TrainCfg, env: ManagerBasedRLEnv, run_dir: Path | None):
+    vec = RslRlVecEnv(env)
+    rsl_cfg = to_rsl_rl(cfg.agent)
+    rsl_cfg["seed"] = cfg.seed
+    runner_cls = PPORunner if cfg.agent.runner == "ppo" else BCRunner
+    return runner_cls(vec, rsl_cfg, log_dir=str(run_dir) if run_dir else None, device=str(env.device))
+
+
+def train(cfg: TrainCfg) -> Path:
+    """Run (or continue) one training run; returns the run folder."""
+    torch.manual_seed(cfg.seed)
+    cfg.env.seed = cfg.seed
+    run_dir = make_run_dir(cfg)
+    save_yaml(cfg, run_dir / ("config.yaml" if not cfg.resume else "config_resume.yaml"))
+    logging.getLogger().addHandler(_file_handler(run_dir / "train.log"))
+    log.info("run folder %s", run_dir)
+
+    env = ManagerBasedRLEnv(cfg.env, device=cfg.device)
+    runner = build_runner(cfg, env, run_dir)
+    start_it = 0
+    if cfg.resume:
+        ckpt = resolve_checkpoint(cfg.resume)
+        runner.load(str(ckpt), map_location=str(env.device))
+        start_it = runner.current_learning_iteration + 1
+        runner.current_learning_iteration = start_it
+        log.info("resumed from %s at iteration %d", ckpt, start_it)
+    elif cfg.init_checkpoint:
+        ckpt = resolve_checkpoint(cfg.init_checkpoint)
+        runner.load(str(ckpt), load_cfg={"actor": True, "critic": True}, strict=True,
+                    map_location=str(env.device))
+        runner.current_learning_iteration = 0
+        log.info("initialised weights from %s", ckpt)
+    remaining = cfg.agent.max_iterations - start_it
+    if remaining <= 0:
+        log.info("nothing to do: run already at %d of %d iterations", start_it, cfg.agent.max_iterations)
+        return run_dir
+    t0 = time.time()
+    runner.learn(remaining, init_at_random_ep_len=cfg.agent.init_at_random_ep_len and not cfg.resume)
+    dt = time.time() - t0
+    steps = remaining * cfg.agent.num_steps_per_env * env.num_envs
+    log.info("trained %d iterations in %.1f s (%.0f env steps/s) -> %s", remaining, dt, steps / dt, run_dir)
+    env.close()
+    return run_dir
+
+
+def _file_handler(path: Path) -> logging.Handler:
+    h = logging.FileHandler(path)
+    h.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    return h
+
+
+def load_run_cfg(run_dir: str | os.PathLike) -> TrainCfg:
+    """The resolved config a run folder was started with."""
+    return from_dict(TrainCfg, load_yaml(Path(run_dir) / "config.yaml"))
