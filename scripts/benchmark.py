@@ -1,0 +1,161 @@
+"""Throughput benchmark: physics only, full env step (random actions), and PPO training iterations.
+
+    python scripts/benchmark.py --task G1-Stones-Baseline --num-envs 1024 4096 8192 --out bench.json
+
+For each ``num_envs`` it builds the task's env once and measures, after a warm-up, with device
+synchronisation around each timed region (medians over repeats):
+
+* physics: ``sim.step()`` alone (the CUDA graph of ``decimation`` physics steps + kinematics),
+* env step: ``env.step(random actions)`` (managers, rewards, resets, observations included),
+* PPO: whole rsl-rl iterations (``num_steps_per_env`` env steps with policy inference + update).
+
+It also records the largest number of contacts and constraint rows seen in any world (to size
+``nconmax``/``njmax``), overflow resets, and GPU memory. Prints one table; writes one JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+log = logging.getLogger("benchmark")
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def _timeit(fn, n: int, repeats: int, device: torch.device) -> float:
+    """Median seconds per call of ``fn`` over ``repeats`` blocks of ``n`` calls."""
+    times = []
+    for _ in range(repeats):
+        _sync(device)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        _sync(device)
+        times.append((time.perf_counter() - t0) / n)
+    return statistics.median(times)
+
+
+def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int, device: str | None,
+              overrides: list[str]) -> dict:
+    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
+    from robot_rl.training.train import build_runner, resolve_train_cfg
+
+    cfg = resolve_train_cfg([], [f"task={task}", f"env.num_envs={num_envs}", "agent.max_iterations=1",
+                                 *([f"device={device}"] if device else []), *overrides])
+    t0 = time.perf_counter()
+    env = ManagerBasedRLEnv(cfg.env, device=cfg.device)
+    build_s = time.perf_counter() - t0
+    dev = env.device
+    if dev.type == "cuda":
+        torch.cuda.reset_peak_memory_stats(dev)
+
+    # physics only
+    env.sim.step()
+    physics_s = _timeit(env.sim.step, steps, repeats, dev)
+    env.reset()
+
+    # full env step with random actions
+    actions = torch.empty(num_envs, env.num_actions, device=dev)
+
+    def env_step():
+        actions.uniform_(-1.0, 1.0)
+        env.step(actions)
+
+    for _ in range(10):
+        env_step()
+    env_s = _timeit(env_step, steps, repeats, dev)
+    max_con = int(env.sim.max_contacts_per_world())
+    max_efc = int(env.sim.max_constraints_per_world())
+    overflow = float(env._health_counts["overflow"])
+    nonfinite = float(env._health_counts["nonfinite"])
+
+    # PPO iterations (collection + update) through rsl-rl
+    runner = build_runner(cfg, env, run_dir=None)
+    runner.learn(1)  # warm-up: allocations, first update
+    _sync(dev)
+    t0 = time.perf_counter()
+    runner.learn(ppo_iters)
+    _sync(dev)
+    iter_s = (time.perf_counter() - t0) / ppo_iters
+    n_steps = cfg.agent.num_steps_per_env
+
+    out = {
+        "task": task,
+        "num_envs": num_envs,
+        "build_s": build_s,
+        "physics_step_ms": physics_s * 1e3,
+        "physics_env_steps_per_s": num_envs / physics_s,
+        "env_step_ms": env_s * 1e3,
+        "env_steps_per_s": num_envs / env_s,
+        "env_vs_physics": physics_s / env_s,
+        "ppo_iteration_s": iter_s,
+        "ppo_env_steps_per_s": n_steps * num_envs / iter_s,
+        "ppo_floor_s": n_steps * physics_s,
+        "max_contacts_per_world": max_con,
+        "max_constraints_per_world": max_efc,
+        "nconmax": cfg.env.sim.nconmax,
+        "njmax": cfg.env.sim.njmax,
+        "overflow_resets": overflow,
+        "nonfinite_resets": nonfinite,
+    }
+    if dev.type == "cuda":
+        out["gpu_peak_mem_gb"] = torch.cuda.max_memory_allocated(dev) / 1e9
+    env.close()
+    del runner, env
+    if dev.type == "cuda":
+        torch.cuda.empty_cache()
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--task", default="G1-Stones-Baseline")
+    p.add_argument("--num-envs", type=int, nargs="+", default=[4096])
+    p.add_argument("--steps", type=int, default=50, help="timed calls per repeat")
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--ppo-iters", type=int, default=5)
+    p.add_argument("--device", default=None)
+    p.add_argument("--out", default="benchmark.json")
+    p.add_argument("overrides", nargs="*", help="extra key=value config overrides")
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s", datefmt="%H:%M:%S")
+    import warp as wp
+
+    wp.config.quiet = True
+    rows = []
+    for n in args.num_envs:
+        log.info("benchmarking %s at %d envs", args.task, n)
+        rows.append(bench_one(args.task, n, args.steps, args.repeats, args.ppo_iters, args.device, args.overrides))
+    meta = {
+        "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "device": torch.cuda.get_device_name(0) if torch.cuda.is_available() else platform.processor() or "cpu",
+        "torch": torch.__version__,
+        "warp": wp.__version__,
+        "command": " ".join(sys.argv),
+    }
+    Path(args.out).write_text(json.dumps({"meta": meta, "results": rows}, indent=2))
+    hdr = (f"{'envs':>6} {'physics M/s':>12} {'env M/s':>9} {'env/phys':>9} {'PPO it s':>9} "
+           f"{'PPO k/s':>9} {'maxcon':>7} {'maxefc':>7} {'ovfl':>5}")
+    print(f"# {meta['device']}  {meta['date']}")
+    print(hdr)
+    for r in rows:
+        print(f"{r['num_envs']:>6} {r['physics_env_steps_per_s'] / 1e6:>12.3f} {r['env_steps_per_s'] / 1e6:>9.3f} "
+              f"{r['env_vs_physics']:>9.2f} {r['ppo_iteration_s']:>9.3f} {r['ppo_env_steps_per_s'] / 1e3:>9.1f} "
+              f"{r['max_contacts_per_world']:>7} {r['max_constraints_per_world']:>7} {r['overflow_resets']:>5.0f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
