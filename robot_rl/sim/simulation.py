@@ -137,6 +137,8 @@ class Simulation:
         with wp.ScopedDevice(self.wp_device):
             batch = {name: num_envs for name in cfg.per_world_fields}
             self.wp_model = mjw.put_model(mj_model, batch_sizes=batch)
+            # overflows are counted and reset by check_health(); in-kernel printing would only slow the step
+            self.wp_model.opt.warn_overflow = 0
             self.wp_data = mjw.put_data(mj_model, self.mj_data, nworld=num_envs,
                                         nconmax=cfg.nconmax, njmax=cfg.njmax)
             self._reset_mask_wp = wp.zeros(num_envs, dtype=bool)
@@ -220,15 +222,20 @@ class Simulation:
             env_ids: ``[k]`` long tensor of world indices.
             qpos: ``[k, nq]`` or None. qvel: ``[k, nv]`` or None (zeros).
 
+        Mocap poses (the terrain's stones) are kept: ``mujoco_warp.reset_data`` would put them
+        back to the model's defaults, but they belong to the world's course, not to its state.
         Kinematics are not refreshed here: call ``forward_kinematics()`` once after all writes.
         """
         if env_ids.numel() == 0:
             return
+        d = self.data
+        mocap_pos, mocap_quat = d.mocap_pos[env_ids].clone(), d.mocap_quat[env_ids].clone()
         self._reset_mask.zero_()
         self._reset_mask[env_ids] = True
         with wp.ScopedDevice(self.wp_device):
             mjw.reset_data(self.wp_model, self.wp_data, reset=self._reset_mask_wp)
-        d = self.data
+        d.mocap_pos[env_ids] = mocap_pos
+        d.mocap_quat[env_ids] = mocap_quat
         d.qpos[env_ids] = self.init_qpos if qpos is None else qpos
         d.qvel[env_ids] = 0.0 if qvel is None else qvel
         d.ctrl[env_ids] = self.init_ctrl
