@@ -1,0 +1,104 @@
+"""The manager-based env: shapes, dtypes, resets, terms, and the rsl-rl adapter."""
+
+import pytest
+import torch
+
+from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
+from robot_rl.envs.managers.reward_manager import RewardTermCfg
+from robot_rl.envs.managers.terms import resolve_term
+from robot_rl.envs.tasks import task_cfg_factory
+from robot_rl.envs.vecenv import RslRlVecEnv
+
+
+@pytest.fixture(scope="module")
+def env():
+    cfg = task_cfg_factory("G1-Stones-Baseline")()
+    cfg.num_envs = 4
+    e = ManagerBasedRLEnv(cfg, device="cpu")
+    yield e
+    e.close()
+
+
+def test_step_shapes_and_dtypes(env):
+    obs, rew, done, extras = env.step(torch.zeros(4, env.num_actions))
+    assert env.num_actions == 21
+    assert obs["policy"].shape == (4, 193) and obs["policy"].dtype == torch.float32
+    assert obs["critic"].shape[0] == 4 and obs["critic"].shape[1] > 193
+    assert rew.shape == (4,) and rew.dtype == torch.float32 and torch.isfinite(rew).all()
+    assert done.shape == (4,) and done.dtype == torch.bool
+    assert extras["time_outs"].shape == (4,) and extras["time_outs"].dtype == torch.bool
+    assert "Health/overflow_resets" in extras["log"]
+
+
+def test_student_observation_layout(env):
+    dims = env.observation_manager.term_dims("policy")
+    assert dims == {"base_ang_vel": 3, "projected_gravity": 3, "velocity_command": 3, "joint_pos": 21,
+                    "joint_vel": 21, "last_action": 21, "height_scan": 121}
+
+
+def test_spawn_stands_on_its_course(env):
+    env.reset()
+    feet = env.robot.foot_pos_w
+    spawn = env.terrain.table.spawn_pos_w
+    assert torch.allclose(feet[..., 2], spawn[:, None, 2].expand(-1, 2), atol=0.01)
+    # standing upright on the platform: the height scan under the pelvis reads ~ 0.785 - 0.5
+    from robot_rl.envs.mdp.observations import height_scan
+
+    scan = height_scan(env)  # the term itself: the group adds noise in this task
+    assert torch.allclose(scan[:, 60], torch.full((4,), 0.285), atol=0.02)
+    noisy = env.observation_manager.compute()["policy"][:, -121:]
+    assert (noisy - scan).abs().max() <= 0.1 + 1e-6 and not torch.equal(noisy, scan)
+
+
+def test_terminated_world_is_reset_and_logged(env):
+    env.reset()
+    env.sim.data.qpos[2, 1] = 1.0  # push world 2 off the lane: |y| > 0.375 terminates
+    env.sim.forward_kinematics()
+    obs, rew, done, extras = env.step(torch.zeros(4, env.num_actions))
+    assert bool(done[2]) and not bool(done[[0, 1, 3]].any())
+    assert not bool(extras["time_outs"][2])
+    assert extras["log"]["Episode_Termination/off_course_lateral"] == pytest.approx(1.0)
+    assert env.episode_length_buf[2] == 0 and env.episode_length_buf[0] > 0
+    assert abs(float(env.robot.root_pos_w[2, 1])) < 0.01
+
+
+def test_nan_action_is_rejected_by_shape_and_nan_state_is_reset(env):
+    with pytest.raises(ValueError, match="action shape"):
+        env.step(torch.zeros(3, env.num_actions))
+    env.reset()
+    env.sim.data.qvel[1, :] = float("nan")
+    obs, rew, done, extras = env.step(torch.zeros(4, env.num_actions))
+    assert bool(done[1]) and torch.isfinite(rew).all()
+    assert all(torch.isfinite(v).all() for v in obs.values())
+    assert float(extras["log"]["Health/nonfinite_resets"]) >= 1
+
+
+def test_vecenv_returns_tensordict(env):
+    vec = RslRlVecEnv(env)
+    td = vec.get_observations()
+    assert set(td.keys()) == {"policy", "critic"} and td.batch_size == torch.Size([4])
+    obs, rew, done, extras = vec.step(torch.zeros(4, 21))
+    assert done.dtype == torch.long
+
+
+def test_unknown_term_names_are_errors_listing_valid_terms():
+    with pytest.raises(ValueError, match="Did you mean 'alive'"):
+        resolve_term("reward", "alivee")
+    with pytest.raises(ValueError, match="unknown params"):
+        cfg = task_cfg_factory("G1-Flat-Baseline")()
+        cfg.num_envs = 2
+        cfg.rewards["alive"] = RewardTermCfg(func="alive", weight=1.0, params={"bogus": 1})
+        ManagerBasedRLEnv(cfg, device="cpu")
+
+
+def test_push_event_changes_only_due_worlds(env):
+    from robot_rl.envs.mdp.events import push_by_velocity
+
+    env.reset()
+    before = env.sim.data.qvel[:, :6].clone()
+    due = torch.tensor([False, True, False, False])
+    push_by_velocity(env, due)
+    after = env.sim.data.qvel[:, :6]
+    assert torch.equal(after[[0, 2, 3]], before[[0, 2, 3]])
+    assert not torch.equal(after[1], before[1])
+    assert (after[1, 0] - before[1, 0]).abs() <= 0.5 and (after[1, 1] - before[1, 1]).abs() <= 0.2

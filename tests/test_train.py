@@ -1,0 +1,70 @@
+"""Training runs end to end on the CPU: PPO iterations, checkpoints, resume, config errors."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from robot_rl.config import ConfigError, load_yaml
+from robot_rl.training.checkpoints import latest_checkpoint, resolve_checkpoint
+from robot_rl.training.train import resolve_train_cfg, train
+
+
+def _cfg(tmp_path, *extra):
+    return resolve_train_cfg([], ["task=G1-Flat-Baseline", "env.num_envs=4", "agent.max_iterations=2",
+                                  "agent.num_steps_per_env=4", "agent.save_interval=1", "device=cpu",
+                                  f"log_root={tmp_path}", *extra])
+
+
+def test_two_ppo_iterations_write_config_and_checkpoints(tmp_path):
+    run = train(_cfg(tmp_path))
+    assert (run / "config.yaml").is_file()
+    saved = load_yaml(run / "config.yaml")
+    assert saved["env"]["num_envs"] == 4 and saved["agent"]["max_iterations"] == 2
+    ckpt = latest_checkpoint(run)
+    assert ckpt is not None and ckpt.name == "model_1.pt"
+    state = torch.load(ckpt, weights_only=False)
+    assert "actor_state_dict" in state or any("actor" in k for k in state)
+    assert not list(run.glob(".*.tmp")), "atomic save left a temporary file"
+
+
+def test_resume_continues_in_the_same_run_to_max_iterations(tmp_path):
+    run = train(_cfg(tmp_path))
+    resumed = train(_cfg(tmp_path, f"resume={run}", "agent.max_iterations=4"))
+    assert resumed == run
+    assert latest_checkpoint(run).name == "model_3.pt"
+    a = torch.load(run / "model_1.pt", weights_only=False)["iter"]
+    b = torch.load(run / "model_3.pt", weights_only=False)["iter"]
+    assert (a, b) == (1, 3)
+
+
+def test_missing_checkpoint_is_a_clear_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no model_<iteration>.pt"):
+        resolve_checkpoint(tmp_path)
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        resolve_checkpoint(tmp_path / "nope.pt")
+
+
+def test_unknown_key_and_wrong_type_name_the_valid_keys(tmp_path):
+    with pytest.raises(ConfigError, match="num_envs"):
+        resolve_train_cfg([], ["env.num_env=4"])
+    with pytest.raises(ConfigError, match="agent.max_iterations"):
+        resolve_train_cfg([], ["agent.max_iterations=lots"])
+    with pytest.raises(ConfigError, match="unknown task"):
+        resolve_train_cfg([], ["task=G1-Nope"])
+
+
+def test_cpu_run_is_sized_down_unless_told_otherwise():
+    cfg = resolve_train_cfg([], ["device=cpu"])
+    assert cfg.env.num_envs <= 16 and cfg.agent.max_iterations <= 5
+    cfg = resolve_train_cfg([], ["device=cpu", "env.num_envs=32"])
+    assert cfg.env.num_envs == 32
+
+
+def test_cli_reports_config_errors_without_a_traceback():
+    out = subprocess.run([sys.executable, "-m", "robot_rl", "train", "env.num_env=4"],
+                         capture_output=True, text=True, cwd=Path(__file__).parents[1])
+    assert out.returncode == 2
+    assert "Did you mean" in out.stderr and "Traceback" not in out.stderr
