@@ -72,6 +72,7 @@ class CourseTable:
         levels: torch.Tensor | int,
         types: torch.Tensor | None = None,
         generator: torch.Generator | None = None,
+        difficulty: torch.Tensor | float | None = None,
     ) -> None:
         """Draw new courses for the worlds ``env_ids`` (all if None) and store them in place.
 
@@ -80,6 +81,9 @@ class CourseTable:
             levels: [n] difficulty rows in ``[0, cfg.num_levels)`` (or one int for all).
             types: [n] ``TerrainType`` values; None draws them from ``cfg.type_proportions``.
             generator: torch generator on ``self.device`` for reproducible courses.
+            difficulty: [n] (or one float) exact ``d`` in [0, 1] to draw the courses at instead of
+                ``(level + U(0, 1)) / num_levels`` (evaluation at a fixed difficulty); ``levels`` is
+                then only recorded. Flat ground stays at d = 0.
 
         The random draws do not depend on the types, so one seed gives the same spacings and
         heights whatever types are asked for. Writing the new boxes into the simulation is a
@@ -107,7 +111,11 @@ class CourseTable:
         u_riser = torch.rand(n, stair_cols, generator=generator, **f)
 
         flat_ground = types == TerrainType.FLAT_GROUND
-        d = torch.where(flat_ground, 0.0, (levels.to(torch.float32) + u_level) / cfg.num_levels)
+        if difficulty is None:
+            d_drawn = (levels.to(torch.float32) + u_level) / cfg.num_levels
+        else:
+            d_drawn = torch.as_tensor(difficulty, **f).expand(n)
+        d = torch.where(flat_ground, 0.0, d_drawn)
         dc = d[:, None]
 
         # Stones: centre spacing, cumulative height steps (height-varying stones only).

@@ -29,6 +29,10 @@ class LevelCfg:
     fixed_level: int = 0
     """Level used in 'fixed' mode."""
 
+    fixed_difficulty: float | None = None
+    """'fixed' mode only: draw every course at exactly this ``d`` in [0, 1] (evaluation, e.g. 0.5 or
+    1.0) instead of ``(fixed_level + U(0, 1)) / num_levels``; None keeps the level's random d."""
+
 
 class TerrainManager:
     """Owns the ``CourseTable`` of every world and keeps the simulation's stone boxes in sync."""
@@ -58,7 +62,8 @@ class TerrainManager:
     def reset(self, env_ids: torch.Tensor, success: torch.Tensor | None = None) -> None:
         """New courses for ``env_ids`` [k]; ``success`` [k] bool of the episodes that just ended."""
         levels = self.levels_for(env_ids, success)
-        self.table.generate(env_ids, levels, generator=self.generator)
+        difficulty = self.level_cfg.fixed_difficulty if self.level_cfg.mode == "fixed" else None
+        self.table.generate(env_ids, levels, generator=self.generator, difficulty=difficulty)
         self.writer.write(self.table, env_ids)
 
     def height_scan(self, pos_w: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
