@@ -412,3 +412,58 @@ def test_reference_rates_match_finite_differences_within_a_step():
     assert torch.all(pl.stance_side == pm_side)
     fd = (ys[2][0] - ys[0][0]) / (2 * h)
     torch.testing.assert_close(ys[1][1], fd, atol=1e-5, rtol=1e-5)
+
+
+def test_references_are_continuous_across_foot_switches():
+    """World-frame CoM, arm references and the new swing foot's start continue through each switch."""
+    n, dt = 16, 0.005
+    course = make_course(n, seed=7)
+    pl = _planner(n, course)
+    ar = torch.arange(n)
+    rec = []
+
+    def on_step(k, t, out, pm):
+        st = pm.feet[ar, out.stance_side]
+        rec.append(
+            (
+                out.foot_switch.clone(),
+                st + out.y_des[:, 0:3],
+                st + out.y_des[:, 6:9],
+                out.y_des[:, 12:].clone(),
+                out.ydot_des.clone(),
+                pm.feet[ar, 1 - out.stance_side].clone(),
+            )
+        )
+
+    run_point_mass(pl, course, duration=2.0, dt=dt, on_step=on_step)
+    checked = 0
+    for k in range(2, len(rec)):
+        sw = rec[k][0]
+        if not torch.any(sw):
+            continue
+        prev, cur = rec[k - 1], rec[k]
+        com_jump = (cur[1] - (prev[1] + dt * prev[4][:, 0:3]))[sw].abs()
+        arm_jump = (cur[3] - (prev[3] + dt * prev[4][:, 12:]))[sw].abs()
+        assert torch.all(com_jump < 0.01), com_jump
+        assert torch.all(arm_jump < 1e-3)
+        torch.testing.assert_close(cur[2][sw], cur[5][sw])  # new swing reference starts at the lift-off foot
+        checked += int(sw.sum())
+    assert checked >= 4 * n
+
+
+def test_yaw_references_turn_swing_foot_to_terrain_heading():
+    n = 2
+    course = make_course(n)
+    pl = _planner(n, course)
+    pm = PointMass.standing_at_spawn(n, torch.float32)
+    yaw = torch.tensor([0.1, 0.4])  # the second one saturates the 0.5 rad/s clip
+    quat = torch.stack((torch.cos(yaw / 2), torch.zeros(n), torch.zeros(n), torch.sin(yaw / 2)), -1)
+    L = torch.zeros(n)
+    out = pl.update(torch.zeros(n), pm.com, pm.vel, L, pm.feet[:, 0], pm.feet[:, 1], quat, pm.quat)
+    rate = torch.tensor([-0.1 / 0.4, -0.5])
+    torch.testing.assert_close(out.ydot_des[:, 11], rate)
+    torch.testing.assert_close(out.ydot_des[:, 5], 0.5 * rate)
+    out = pl.update(torch.full((n,), 0.4 - 1e-4), pm.com, pm.vel, L, pm.feet[:, 0], pm.feet[:, 1], quat, pm.quat)
+    torch.testing.assert_close(out.y_des[:, 11], torch.tensor([-0.1, -0.2]), atol=1e-3, rtol=0)
+    torch.testing.assert_close(out.y_des[:, 5], torch.tensor([-0.05, -0.1]), atol=1e-3, rtol=0)
+    assert torch.all(out.y_des[:, [3, 4, 9, 10]] == 0)

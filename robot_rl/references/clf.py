@@ -76,7 +76,9 @@ class CLFWeights:
     def __post_init__(self) -> None:
         for name in ("q_pos", "q_vel", "r"):
             if len(getattr(self, name)) != NUM_OUTPUTS:
-                raise ValueError(f"CLFWeights.{name} needs {NUM_OUTPUTS} entries ({OUTPUT_NAMES}), got {len(getattr(self, name))}")
+                raise ValueError(
+                    f"CLFWeights.{name} needs {NUM_OUTPUTS} entries ({OUTPUT_NAMES}), got {len(getattr(self, name))}"
+                )
 
 
 _ARM_QP = (40.0, 100.0, 50.0, 30.0)  # shoulder pitch / roll / yaw, elbow
@@ -91,7 +93,9 @@ PLANC_CLF_WEIGHTS = CLFWeights(
 
 
 def planc_clf_matrix(
-    weights: CLFWeights = PLANC_CLF_WEIGHTS, device: torch.device | str | None = None, dtype: torch.dtype = torch.float32
+    weights: CLFWeights = PLANC_CLF_WEIGHTS,
+    device: torch.device | str | None = None,
+    dtype: torch.dtype = torch.float32,
 ) -> torch.Tensor:
     """``P`` [42, 42] for the 21 outputs from ``weights`` (default: the numbers page's table)."""
     kw = dict(dtype=torch.float64)

@@ -5,6 +5,7 @@ The phase ``s`` runs over [0, 1] during one step of duration ``T`` [s]; ``d/dt =
 
 from __future__ import annotations
 
+import functools
 import math
 
 import torch
@@ -31,7 +32,6 @@ def cubic(
     Returns:
         ``(y, dy)``: value and rate per second ``dy/dt`` at ``s``.
     """
-    T = torch.as_tensor(T, dtype=s.dtype, device=s.device)
     s2 = s * s
     s3 = s2 * s
     h00 = 2 * s3 - 3 * s2 + 1
@@ -49,10 +49,17 @@ def cubic(
     return y, dy
 
 
+@functools.lru_cache(maxsize=64)
+def _binomials(n: int, dtype: torch.dtype, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
+    """(k, C(n, k)) for k = 0..n, cached per device so the batched step makes no host->device copies."""
+    k = torch.arange(n + 1, dtype=dtype, device=device)
+    binom = torch.tensor([math.comb(n, i) for i in range(n + 1)], dtype=dtype, device=device)
+    return k, binom
+
+
 def _bernstein(n: int, s: torch.Tensor) -> torch.Tensor:
     """Bernstein basis of degree ``n`` at ``s`` [...] -> [..., n + 1]."""
-    k = torch.arange(n + 1, dtype=s.dtype, device=s.device)
-    binom = torch.tensor([math.comb(n, i) for i in range(n + 1)], dtype=s.dtype, device=s.device)
+    k, binom = _binomials(n, s.dtype, s.device)
     s_ = s.unsqueeze(-1)
     return binom * s_**k * (1 - s_) ** (n - k)
 

@@ -14,6 +14,8 @@ slope-corrected height ``z~ = z0 - (h_des / l_des) p0``).
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 __all__ = [
@@ -27,8 +29,15 @@ __all__ = [
 Scalar = float | torch.Tensor
 
 
-def _like(value: Scalar, ref: torch.Tensor) -> torch.Tensor:
-    return torch.as_tensor(value, dtype=ref.dtype, device=ref.device)
+def _sqrt(x: Scalar) -> Scalar:
+    # Python floats stay Python floats: no scalar host->device copies inside a batched step.
+    return torch.sqrt(x) if isinstance(x, torch.Tensor) else math.sqrt(x)
+
+
+def _cosh_sinh(x: Scalar) -> tuple[Scalar, Scalar]:
+    if isinstance(x, torch.Tensor):
+        return torch.cosh(x), torch.sinh(x)
+    return math.cosh(x), math.sinh(x)
 
 
 def lip_propagate(
@@ -48,10 +57,8 @@ def lip_propagate(
         ``p = cosh(lam t) p0 + sinh(lam t) L0 / (lam z0)``,
         ``L = cosh(lam t) L0 + lam z0 sinh(lam t) p0``.
     """
-    z0 = _like(z0, p0)
-    lam = torch.sqrt(_like(g, p0) / z0)
-    lt = lam * _like(t, p0)
-    c, s = torch.cosh(lt), torch.sinh(lt)
+    lam = _sqrt(g / z0)
+    c, s = _cosh_sinh(lam * t)
     p = c * p0 + s * L0 / (lam * z0)
     L = c * L0 + lam * z0 * s * p0
     return p, L
@@ -59,8 +66,7 @@ def lip_propagate(
 
 def orbital_energy(p: torch.Tensor, L: torch.Tensor, z0: Scalar, g: Scalar = 9.81) -> torch.Tensor:
     """Orbital energy ``E = (L / z0)^2 - (g / z0) p^2`` [m^2/s^2] (no factor 1/2); conserved by the LIP."""
-    z0 = _like(z0, p)
-    return (L / z0) ** 2 - (_like(g, p) / z0) * p**2
+    return (L / z0) ** 2 - (g / z0) * p**2
 
 
 def step_time(
@@ -84,12 +90,12 @@ def step_time(
     target is never reached (``D < 0``, moving away, or NaN inputs) or reached before ``t_min``.
     Shape: broadcast of the inputs.
     """
-    p_des = _like(p_des, p0)
-    z0 = _like(z0, p0)
-    lam = torch.sqrt(_like(g, p0) / z0)
+    if not isinstance(p_des, torch.Tensor):
+        p_des = torch.full_like(p0, p_des)
+    lam = _sqrt(g / z0)
     a = p0
     b = L0 / (lam * z0)
-    a, b, p_des, lam = torch.broadcast_tensors(a, b, p_des, lam)
+    a, b, p_des = torch.broadcast_tensors(a, b, p_des)
     disc = p_des * p_des - a * a + b * b
     root = torch.sqrt(torch.clamp(disc, min=0.0))
     sign = torch.where(p_des >= 0, torch.ones_like(p_des), -torch.ones_like(p_des))

@@ -64,7 +64,7 @@ and outputs live in preallocated buffers that each :meth:`SteppingPlanner.update
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import torch
 
@@ -351,7 +351,8 @@ class SteppingPlanner:
         ids = slice(None) if env_ids is None else env_ids
         if footholds_w.shape[-2:] != (self.num_footholds, 3):
             raise ValueError(
-                f"SteppingPlanner.reset: footholds_w must be [K, {self.num_footholds}, 3], got {tuple(footholds_w.shape)}"
+                f"SteppingPlanner.reset: footholds_w must be [K, {self.num_footholds}, 3], "
+                f"got {tuple(footholds_w.shape)}"
             )
         self.footholds_w[ids] = footholds_w.to(device=self.device, dtype=self.dtype)
         k = self.footholds_w[ids].shape[0]
@@ -539,7 +540,8 @@ class SteppingPlanner:
         sw_x, sw_xd = lift[:, 0] + b_h * dx, db_h * dx
         sw_y, sw_yd = lift[:, 1] + b_h * dyl, db_h * dyl
         z_i, z_n = lift[:, 2], h_des
-        z_max = torch.maximum(torch.maximum(f_prev[:, 2], f_cur[:, 2]), f_next[:, 2]) + cfg.swing_clearance - st_pos[:, 2]
+        highest = torch.maximum(torch.maximum(f_prev[:, 2], f_cur[:, 2]), f_next[:, 2])
+        z_max = highest + cfg.swing_clearance - st_pos[:, 2]
         d1, d2 = z_max - z_i, z_max - z_n
         ctrl = torch.stack(
             (z_i, z_i + 0.2 * d1, z_i + 0.6 * d1, z_max, z_n + 0.5 * d2, z_n + 0.05 * d2, z_n), -1
@@ -556,27 +558,11 @@ class SteppingPlanner:
         q_up = self._upper_default + amp * torch.sin(arg)
         qd_up = amp * torch.cos(arg) * (math.pi / T_s).unsqueeze(-1)
 
-        self.y_des.copy_(
-            torch.cat(
-                (
-                    torch.stack((com_x, com_y, com_z, zeros, zeros, 0.5 * yaw_sw, sw_x, sw_y, sw_z, zeros, zeros, yaw_sw), -1),
-                    q_up,
-                ),
-                -1,
-            )
-        )
-        self.ydot_des.copy_(
-            torch.cat(
-                (
-                    torch.stack(
-                        (com_xd, com_yd, com_zd, zeros, zeros, 0.5 * self.yaw_rate, sw_xd, sw_yd, sw_zd, zeros, zeros, self.yaw_rate),
-                        -1,
-                    ),
-                    qd_up,
-                ),
-                -1,
-            )
-        )
+        yr = self.yaw_rate
+        lower = (com_x, com_y, com_z, zeros, zeros, 0.5 * yaw_sw, sw_x, sw_y, sw_z, zeros, zeros, yaw_sw)
+        lower_d = (com_xd, com_yd, com_zd, zeros, zeros, 0.5 * yr, sw_xd, sw_yd, sw_zd, zeros, zeros, yr)
+        self.y_des.copy_(torch.cat((torch.stack(lower, -1), q_up), -1))
+        self.ydot_des.copy_(torch.cat((torch.stack(lower_d, -1), qd_up), -1))
         self.u_des.copy_(u_des)
         self.phase.copy_(s)
         self.l_des.copy_(l_des)

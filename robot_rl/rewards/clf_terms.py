@@ -25,7 +25,10 @@ __all__ = [
 
 
 def lambda_max(P: torch.Tensor) -> torch.Tensor:
-    """Largest eigenvalue of the symmetric matrix ``P`` [..., n, n] -> [...]."""
+    """Largest eigenvalue of the symmetric matrix ``P`` [..., n, n] -> [...].
+
+    ``eigvalsh`` synchronises with the host on CUDA: compute the scales once at set-up, not per step.
+    """
     return torch.linalg.eigvalsh(P)[..., -1]
 
 
@@ -47,7 +50,7 @@ def clf_decrease_scale(
 
 def clf_reward(V: torch.Tensor, Vm: torch.Tensor | float) -> torch.Tensor:
     """``exp(-min(V, 5 Vm) / Vm)`` in [exp(-5), 1]; ``V`` [N]."""
-    return torch.exp(-torch.minimum(V, 5.0 * torch.as_tensor(Vm, dtype=V.dtype, device=V.device)) / Vm)
+    return torch.exp(-torch.clamp(V, max=5.0 * Vm) / Vm)
 
 
 def clf_decrease_penalty(V: torch.Tensor, Vdot: torch.Tensor, M: torch.Tensor | float) -> torch.Tensor:
