@@ -2,6 +2,7 @@
 
 Commands:
     train     train one stage (PPO or distillation) of a task
+    pipeline  teacher PPO -> distillation -> student finetune, resumable (variant=proposed|fixed_T|no_momentum)
     list      list the registered tasks
     help      show every config key of ``train`` with its type, default and doc
 """
@@ -42,6 +43,29 @@ def cmd_train(args: list[str]) -> int:
     return 0
 
 
+def cmd_pipeline(args: list[str]) -> int:
+    """``robot-rl pipeline [variant=...] [root=...] [resume=<folder>] [teacher.k=v] [distill.k=v] [finetune.k=v] [k=v]``."""
+    from robot_rl.training.pipeline import STAGES, PipelineCfg, run_pipeline
+
+    _, overrides = _split_args(args)
+    cfg = PipelineCfg()
+    for o in overrides:
+        key, value = o.split("=", 1)
+        head, _, rest = key.partition(".")
+        if key in ("variant", "root", "resume"):
+            setattr(cfg, key, value)
+        elif head in STAGES and rest:
+            cfg.stage_overrides.setdefault(head, []).append(f"{rest}={value}")
+        else:
+            cfg.common.append(o)
+    from robot_rl.training.pipeline import VARIANT_OVERRIDES
+
+    if cfg.variant not in VARIANT_OVERRIDES:
+        raise ConfigError(f"unknown variant '{cfg.variant}'; variants: {sorted(VARIANT_OVERRIDES)}")
+    run_pipeline(cfg)
+    return 0
+
+
 def cmd_list(args: list[str]) -> int:
     from robot_rl.envs.tasks import task_names
 
@@ -60,7 +84,7 @@ def cmd_help(args: list[str]) -> int:
     return 0
 
 
-COMMANDS = {"train": cmd_train, "list": cmd_list, "help": cmd_help}
+COMMANDS = {"train": cmd_train, "pipeline": cmd_pipeline, "list": cmd_list, "help": cmd_help}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -131,11 +131,17 @@ def build_runner(cfg: TrainCfg, env: ManagerBasedRLEnv, run_dir: Path | None):
     return runner_cls(vec, rsl_cfg, log_dir=str(run_dir) if run_dir else None, device=str(env.device))
 
 
-def train(cfg: TrainCfg) -> Path:
-    """Run (or continue) one training run; returns the run folder."""
+def train(cfg: TrainCfg, on_run_dir=None) -> Path:
+    """Run (or continue) one training run; returns the run folder.
+
+    ``on_run_dir(path)`` is called as soon as the run folder exists (the pipeline records it so
+    that a run killed mid-way can be resumed).
+    """
     torch.manual_seed(cfg.seed)
     cfg.env.seed = cfg.seed
     run_dir = make_run_dir(cfg)
+    if on_run_dir is not None:
+        on_run_dir(run_dir)
     save_yaml(cfg, run_dir / ("config.yaml" if not cfg.resume else "config_resume.yaml"))
     logging.getLogger().addHandler(_file_handler(run_dir / "train.log"))
     log.info("run folder %s", run_dir)
@@ -151,8 +157,10 @@ def train(cfg: TrainCfg) -> Path:
         log.info("resumed from %s at iteration %d", ckpt, start_it)
     elif cfg.init_checkpoint:
         ckpt = resolve_checkpoint(cfg.init_checkpoint)
-        runner.load(str(ckpt), load_cfg={"actor": True, "critic": True}, strict=True,
-                    map_location=str(env.device))
+        # PPO: actor and critic weights (no optimiser state). Distillation: rsl-rl recognises a PPO
+        # checkpoint and loads its actor as the teacher.
+        load_cfg = {"actor": True, "critic": True} if cfg.agent.runner == "ppo" else None
+        runner.load(str(ckpt), load_cfg=load_cfg, strict=True, map_location=str(env.device))
         runner.current_learning_iteration = 0
         log.info("initialised weights from %s", ckpt)
     remaining = cfg.agent.max_iterations - start_it

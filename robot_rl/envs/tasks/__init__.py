@@ -16,6 +16,12 @@ _TASKS: dict[str, tuple[str, str]] = {
                          "robot_rl.envs.tasks.g1_velocity:baseline_agent_cfg"),
     "G1-Stones-Baseline": ("robot_rl.envs.tasks.g1_velocity:g1_stones_baseline_cfg",
                            "robot_rl.envs.tasks.g1_velocity:baseline_agent_cfg"),
+    "G1-Stones-Teacher": ("robot_rl.envs.tasks.g1_stepping:g1_stones_teacher_cfg",
+                          "robot_rl.envs.tasks.g1_stepping:teacher_agent_cfg"),
+    "G1-Stones-Distill": ("robot_rl.envs.tasks.g1_stepping:g1_stones_distill_cfg",
+                          "robot_rl.envs.tasks.g1_stepping:distill_agent_cfg"),
+    "G1-Stones-Finetune": ("robot_rl.envs.tasks.g1_stepping:g1_stones_finetune_cfg",
+                           "robot_rl.envs.tasks.g1_stepping:finetune_agent_cfg"),
 }
 
 

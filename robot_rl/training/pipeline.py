@@ -1,0 +1,144 @@
+"""The three-stage PLANC pipeline: teacher PPO -> distillation (behaviour cloning) -> student PPO finetune.
+
+Each stage is an ordinary training run (``robot_rl.training.train``) in its own folder under one
+pipeline folder; ``pipeline.json`` records for every stage its run folder, the checkpoint it
+started from and whether it finished. Running the same pipeline folder again (``resume=<folder>``)
+skips finished stages and continues an unfinished one from its last checkpoint, so a killed stage
+loses at most ``save_interval`` iterations.
+
+Hand-over between stages, with no hand-edited paths:
+    teacher   -> distill : the teacher's last checkpoint is the DistillationRunner's teacher
+    distill   -> finetune: the distilled student's weights become the PPO actor; the teacher's
+                           critic and action std seed the finetune (``finetune_init.pt``)
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import torch
+
+from robot_rl.training.checkpoints import atomic_torch_save, latest_checkpoint
+from robot_rl.training.train import TrainCfg, resolve_train_cfg, train
+
+log = logging.getLogger(__name__)
+
+STAGES = ("teacher", "distill", "finetune")
+
+VARIANT_OVERRIDES: dict[str, list[str]] = {
+    "proposed": [],
+    "fixed_T": ["env.reference.fixed_step_time=0.4"],
+    "no_momentum": ["env.reference.zero_momentum_shaping=true"],
+}
+"""Ablations of the paper's Table I as config overrides applied to every stage."""
+
+
+@dataclass
+class PipelineCfg:
+    """Which tasks make up the stages, and the overrides common to all of them."""
+
+    variant: Literal["proposed", "fixed_T", "no_momentum"] = "proposed"
+    """Planner variant: the proposed method or one of the two ablations."""
+
+    root: str = "logs/pipeline"
+    """Folder under which a new pipeline folder is created."""
+
+    resume: str | None = None
+    """An existing pipeline folder to continue."""
+
+    teacher_task: str = "G1-Stones-Teacher"
+    distill_task: str = "G1-Stones-Distill"
+    finetune_task: str = "G1-Stones-Finetune"
+
+    common: list[str] = field(default_factory=list)
+    """Overrides applied to every stage (e.g. ``env.num_envs=4096``, ``device=cuda:0``)."""
+
+    stage_overrides: dict[str, list[str]] = field(default_factory=dict)
+    """Per-stage overrides, keyed by 'teacher', 'distill', 'finetune'."""
+
+
+class Manifest:
+    """``pipeline.json``: per-stage run folder, start checkpoint and status; written atomically."""
+
+    def __init__(self, folder: Path):
+        self.path = folder / "pipeline.json"
+        self.data = json.loads(self.path.read_text()) if self.path.exists() else {"stages": {}}
+
+    def stage(self, name: str) -> dict:
+        return self.data["stages"].setdefault(name, {"status": "pending"})
+
+    def save(self) -> None:
+        tmp = self.path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(self.data, indent=2))
+        os.replace(tmp, self.path)
+
+
+def finetune_init_checkpoint(distill_ckpt: Path, teacher_ckpt: Path, out: Path) -> Path:
+    """PPO start state: actor = distilled student (with the teacher's std), critic = the teacher's."""
+    student = torch.load(distill_ckpt, map_location="cpu", weights_only=False)["student_state_dict"]
+    teacher = torch.load(teacher_ckpt, map_location="cpu", weights_only=False)
+    actor = dict(student)
+    for key, value in teacher["actor_state_dict"].items():
+        if key.startswith("distribution."):
+            actor[key] = value.clone()
+    state = {"actor_state_dict": actor, "critic_state_dict": teacher["critic_state_dict"], "iter": 0, "infos": None}
+    return atomic_torch_save(state, out)
+
+
+def _stage_cfg(cfg: PipelineCfg, stage: str, folder: Path, extra: list[str]) -> TrainCfg:
+    task = {"teacher": cfg.teacher_task, "distill": cfg.distill_task, "finetune": cfg.finetune_task}[stage]
+    overrides = [f"task={task}", f"log_root={folder}", f"agent.experiment_name={stage}",
+                 *VARIANT_OVERRIDES[cfg.variant], *cfg.common, *cfg.stage_overrides.get(stage, []), *extra]
+    return resolve_train_cfg([], overrides)
+
+
+def run_pipeline(cfg: PipelineCfg) -> Path:
+    """Run (or continue) all three stages; returns the pipeline folder."""
+    if cfg.resume:
+        folder = Path(cfg.resume)
+        if not (folder / "pipeline.json").is_file():
+            raise FileNotFoundError(f"{folder} is not a pipeline folder (no pipeline.json)")
+    else:
+        folder = Path(cfg.root) / f"{time.strftime('%Y-%m-%d_%H-%M-%S')}_{cfg.variant}"
+        folder.mkdir(parents=True, exist_ok=False)
+    manifest = Manifest(folder)
+    manifest.data["variant"] = cfg.variant
+    manifest.save()
+
+    for stage in STAGES:
+        entry = manifest.stage(stage)
+        if entry["status"] == "done":
+            log.info("stage %s already done (%s)", stage, entry["run_dir"])
+            continue
+        extra: list[str] = []
+        if entry.get("run_dir") and latest_checkpoint(entry["run_dir"]) is not None:
+            extra.append(f"resume={entry['run_dir']}")
+        elif stage == "distill":
+            teacher = latest_checkpoint(manifest.stage("teacher")["run_dir"])
+            extra.append(f"init_checkpoint={teacher}")
+            entry["start_checkpoint"] = str(teacher)
+        elif stage == "finetune":
+            teacher = latest_checkpoint(manifest.stage("teacher")["run_dir"])
+            student = latest_checkpoint(manifest.stage("distill")["run_dir"])
+            init = finetune_init_checkpoint(student, teacher, folder / "finetune_init.pt")
+            extra.append(f"init_checkpoint={init}")
+            entry["start_checkpoint"] = str(init)
+            entry["from_student"] = str(student)
+            entry["from_teacher"] = str(teacher)
+        stage_cfg = _stage_cfg(cfg, stage, folder, extra)
+        entry["status"] = "running"
+        manifest.save()
+        log.info("=== stage %s: task %s, %d iterations ===", stage, stage_cfg.task, stage_cfg.agent.max_iterations)
+        run_dir = train(stage_cfg, on_run_dir=lambda d, e=entry: (e.__setitem__("run_dir", str(d)), manifest.save()))
+        entry["run_dir"] = str(run_dir)
+        entry["final_checkpoint"] = str(latest_checkpoint(run_dir))
+        entry["status"] = "done"
+        manifest.save()
+    log.info("pipeline finished: %s", folder)
+    return folder
