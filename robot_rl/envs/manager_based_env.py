@@ -136,6 +136,7 @@ class ManagerBasedRLEnv:
         all_ids = torch.arange(n, device=dev)
         self._reset_envs(all_ids, success=None)
         self.sim.forward_kinematics()
+        self.robot.invalidate()
         self._post_reset(all_ids)
         self.obs_buf = self.observation_manager.compute()
         log.info("env ready: %d worlds on %s, obs groups %s, %d actions, dt %.3f s",
@@ -156,6 +157,7 @@ class ManagerBasedRLEnv:
         """Advance one control step. Returns ``(obs groups, reward [N], done [N] bool, extras)``."""
         self.action_manager.process(action)
         self.sim.step()
+        self.robot.invalidate()
         self.episode_length_buf += 1
         self.common_step_counter += 1
 
@@ -182,6 +184,7 @@ class ManagerBasedRLEnv:
             self.extras["log"].update(self._episode_log(reset_ids, success))
             self._reset_envs(reset_ids, success)
             self.sim.forward_kinematics()
+            self.robot.invalidate()
             self._post_reset(reset_ids)
 
         self.event_manager.apply("interval", dt=self.step_dt)
@@ -198,6 +201,7 @@ class ManagerBasedRLEnv:
         all_ids = torch.arange(self.num_envs, device=self.device)
         self._reset_envs(all_ids, success=None)
         self.sim.forward_kinematics()
+        self.robot.invalidate()
         self._post_reset(all_ids)
         self.obs_buf = self.observation_manager.compute()
         return self.obs_buf, self.extras

@@ -56,6 +56,16 @@ class Robot:
                 role[gid] = 3
         self.geom_role = role.to(dev)
         self.num_contact_roles = 4
+        self._cache: dict[str, object] = {}
+
+    def invalidate(self) -> None:
+        """Forget per-step cached quantities; the env calls this whenever the simulation state changes."""
+        self._cache.clear()
+
+    def _cached(self, key: str, fn):
+        if key not in self._cache:
+            self._cache[key] = fn()
+        return self._cache[key]
 
     # -- state ---------------------------------------------------------------------------------
     @property
@@ -150,14 +160,18 @@ class Robot:
         return v + torch.cross(w, points_w - c_root, dim=-1), w
 
     def foot_vel_w(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """Midsole linear velocities and foot angular velocities, each ``[num_envs, 2, 3]``, world."""
-        return self.body_point_vel_w(self.foot_bodies, self.foot_pos_w)
+        """Midsole linear velocities and foot angular velocities, each ``[num_envs, 2, 3]``, world (cached per step)."""
+        return self._cached("foot_vel_w", lambda: self.body_point_vel_w(self.foot_bodies, self.foot_pos_w))
 
-    def contact_flags(self, max_dist: float = 0.0) -> torch.Tensor:
+    def contact_flags(self) -> torch.Tensor:
         """Which robot parts touch the terrain: ``[num_envs, 4]`` bool (left sole, right sole, torso, other).
 
-        Scans the whole contact buffer with a validity mask, so no host sync is needed.
+        A part touches when one of its geoms has a contact with penetration (dist <= 0). Cached per step.
         """
+        return self._cached("contact_flags", lambda: self._contact_flags(0.0))
+
+    def _contact_flags(self, max_dist: float) -> torch.Tensor:
+        """Scans the whole contact buffer with a validity mask, so no host sync is needed."""
         c = self.sim.contact
         geom, world, dist = c.geom, c.worldid.long(), c.dist
         nacon = self.sim.data.nacon
