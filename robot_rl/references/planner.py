@@ -23,7 +23,8 @@ Conventions
 One step (domain) of the planner
 --------------------------------
 A new step starts when ``t >= t_step_start + T_s`` (by time), or on the first update after a reset
-(then with ``T_s = T_init`` and no stance swap). At the start of a step, with ``p+`` (CoM x relative to
+(then with ``T_s = T_init`` and no stance swap). At a switch the stance index advances by one (by
+time, not by detected contact; clamped to the last table entry). At the start of a step, with ``p+`` (CoM x relative to
 the new stance), ``L+`` (about it) and ``k = h_des / l_des``:
 
 * ``T_s = step_time(p+, L+, eps l_des, z~)`` with ``z~ = z0 - k p+``, clamped [t_min, t_max], NaN -> t_min.
