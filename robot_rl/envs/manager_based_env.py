@@ -85,6 +85,9 @@ class EnvCfg:
     events: dict[str, EventTermCfg] = field(default_factory=dict)
     """Startup, reset and interval events by name."""
 
+    capture_graphs: bool = True
+    """On the GPU, run the fixed-shape parts of a step as captured CUDA graphs (off: eager, for debugging)."""
+
 
 def build_scene(cfg: EnvCfg) -> mujoco.MjModel:
     """Compile the G1 plus the K stone boxes and the floor into one ``MjModel``."""
@@ -115,8 +118,9 @@ class ManagerBasedRLEnv:
         self.reset_buf = torch.ones(n, dtype=torch.bool, device=dev)
         self.common_step_counter = 0
         self.extras: dict = {}
-        self._health_counts = {"overflow": torch.zeros((), device=dev, dtype=torch.long),
-                               "nonfinite": torch.zeros((), device=dev, dtype=torch.long)}
+        # episode counters are cumulative tensors (no host sync to read them)
+        self._health_counts = {"overflow": torch.zeros((), device=dev),
+                               "nonfinite": torch.zeros((), device=dev)}
 
         # Order matters: terms may read state owned by earlier managers.
         self.terrain = TerrainManager(cfg.terrain, cfg.levels, self)
@@ -138,7 +142,13 @@ class ManagerBasedRLEnv:
         self.sim.forward_kinematics()
         self.robot.invalidate()
         self._post_reset(all_ids)
-        self.obs_buf = self.observation_manager.compute()
+        self.obs_buf = {k: v.clone() for k, v in self.observation_manager.compute().items()}
+        self._reward_buf = torch.zeros(n, device=dev)
+        self._done_buf = torch.zeros(n, dtype=torch.bool, device=dev)
+        self._time_out_buf = torch.zeros(n, dtype=torch.bool, device=dev)
+        self._use_graphs = cfg.capture_graphs and dev.type == "cuda"
+        self._graphs: dict[str, torch.cuda.CUDAGraph] = {}
+        self._warmup: dict[str, int] = {}
         log.info("env ready: %d worlds on %s, obs groups %s, %d actions, dt %.3f s",
                  n, dev, self.observation_manager.group_dims, self.num_actions, self.step_dt)
 
@@ -154,44 +164,81 @@ class ManagerBasedRLEnv:
 
     # -- stepping -------------------------------------------------------------------------------
     def step(self, action: torch.Tensor):
-        """Advance one control step. Returns ``(obs groups, reward [N], done [N] bool, extras)``."""
+        """Advance one control step. Returns ``(obs groups, reward [N], done [N] bool, extras)``.
+
+        The fixed-shape parts (health check, planner, terminations, rewards; then interval events
+        and observations) run as two captured CUDA graphs on the GPU (``EnvCfg.capture_graphs``);
+        only the resets of finished worlds, whose count changes every step, run eagerly. Their
+        outputs live in static buffers that the next step overwrites.
+        """
         self.action_manager.process(action)
         self.sim.step()
-        self.robot.invalidate()
-        self.episode_length_buf += 1
         self.common_step_counter += 1
+        self._run("post_physics", self._post_physics)
 
-        bad, n_overflow, n_nonfinite = self.sim.check_health()
-        self._health_counts["overflow"] += n_overflow
-        self._health_counts["nonfinite"] += n_nonfinite
-
-        self.command_manager.step(self.step_dt)
-        if self.reference is not None:
-            self.reference.update()
-
-        done = self.termination_manager.compute()
-        time_outs = self.termination_manager.time_outs | (self.episode_length_buf >= self.max_episode_length)
-        done = done | time_outs | bad
-        reward = self.reward_manager.compute(self.step_dt)
-        # a broken world's reward is meaningless; zero it rather than feed NaNs to PPO
-        reward = torch.where(bad | ~torch.isfinite(reward), torch.zeros_like(reward), reward)
-        self.reset_buf = done
-
-        self.extras = {"time_outs": time_outs & ~bad, "log": {}}
-        reset_ids = done.nonzero(as_tuple=False).squeeze(-1)
+        extras = {"time_outs": self._time_out_buf, "log": {}}
+        reset_ids = self._done_buf.nonzero(as_tuple=False).squeeze(-1)  # the step's one host sync
         if reset_ids.numel() > 0:
+            self.robot.invalidate()
             success = self._episode_success(reset_ids)
-            self.extras["log"].update(self._episode_log(reset_ids, success))
+            extras["log"].update(self._episode_log(reset_ids, success))
             self._reset_envs(reset_ids, success)
             self.sim.forward_kinematics()
             self.robot.invalidate()
             self._post_reset(reset_ids)
+        self._run("observations", self._observe)
+        extras["log"]["Health/overflow_resets"] = self._health_counts["overflow"]
+        extras["log"]["Health/nonfinite_resets"] = self._health_counts["nonfinite"]
+        if self.reference is not None:
+            extras["log"].update(self.reference.log())
+        self.extras = extras
+        self.reset_buf = self._done_buf
+        return self.obs_buf, self._reward_buf, self._done_buf, extras
 
+    def _post_physics(self) -> None:
+        """Everything between physics and resets; fixed shapes, no host sync (graph-capturable)."""
+        self.robot.invalidate()
+        self.episode_length_buf += 1
+        bad, n_overflow, n_nonfinite = self.sim.check_health()
+        self._health_counts["overflow"] += n_overflow
+        self._health_counts["nonfinite"] += n_nonfinite
+        self.command_manager.step(self.step_dt)
+        if self.reference is not None:
+            self.reference.update()
+        terminated = self.termination_manager.compute()
+        time_outs = self.termination_manager.time_outs | (self.episode_length_buf >= self.max_episode_length)
+        reward = self.reward_manager.compute(self.step_dt)
+        # a broken world's reward is meaningless; zero it rather than feed NaNs to PPO
+        reward = torch.where(bad | ~torch.isfinite(reward), torch.zeros_like(reward), reward)
+        self._reward_buf.copy_(reward)
+        self._done_buf.copy_(terminated | time_outs | bad)
+        self._time_out_buf.copy_(time_outs & ~bad)
+
+    def _observe(self) -> None:
+        """Interval events (pushes) and observations into static buffers (graph-capturable)."""
+        self.robot.invalidate()
         self.event_manager.apply("interval", dt=self.step_dt)
-        self.obs_buf = self.observation_manager.compute()
-        self.extras["log"]["Health/overflow_resets"] = self._health_counts["overflow"].float()
-        self.extras["log"]["Health/nonfinite_resets"] = self._health_counts["nonfinite"].float()
-        return self.obs_buf, reward, done, self.extras
+        for name, value in self.observation_manager.compute().items():
+            self.obs_buf[name].copy_(value)
+
+    def _run(self, name: str, fn) -> None:
+        """Replay ``fn``'s CUDA graph (captured on first use after warm-up) or call it eagerly."""
+        if not self._use_graphs:
+            fn()
+            return
+        graph = self._graphs.get(name)
+        if graph is None:
+            self._warmup[name] = self._warmup.get(name, 0) + 1
+            if self._warmup[name] <= 3:  # cuBLAS/allocator warm-up on the current stream
+                fn()
+                return
+            graph = torch.cuda.CUDAGraph()
+            stream = torch.cuda.current_stream(self.device)
+            with torch.cuda.graph(graph, stream=stream):
+                fn()
+            self._graphs[name] = graph
+            log.info("captured CUDA graph '%s'", name)
+        graph.replay()
 
     def get_observations(self) -> dict[str, torch.Tensor]:
         return self.obs_buf
@@ -203,7 +250,7 @@ class ManagerBasedRLEnv:
         self.sim.forward_kinematics()
         self.robot.invalidate()
         self._post_reset(all_ids)
-        self.obs_buf = self.observation_manager.compute()
+        self._observe()
         return self.obs_buf, self.extras
 
     # -- resets ---------------------------------------------------------------------------------
