@@ -12,6 +12,7 @@ import torch
 
 from robot_rl.assets import g1
 from robot_rl.envs.managers.terms import register_term
+from robot_rl.envs.mdp._select import constant
 from robot_rl.sim import name_to_ids
 
 
@@ -79,7 +80,7 @@ def add_torso_mass(env, env_ids, mass: float = 0.616) -> None:
 def push_by_velocity(env, due, lin_vel: tuple[float, float, float] = (0.5, 0.2, 0.0),
                      ang_vel: tuple[float, float, float] = (0.4, 0.4, 0.4)) -> None:
     """Add U(-lin_vel, lin_vel) [m/s] and U(-ang_vel, ang_vel) [rad/s] to the pelvis velocity of due worlds."""
-    lim = torch.tensor((*lin_vel, *ang_vel), device=env.device)
+    lim = constant(env, (*lin_vel, *ang_vel))
     dv = _uniform(-lim, lim, (env.num_envs, 6), env.device)
     qvel = env.sim.data.qvel
     qvel[:, :6] += torch.where(due[:, None], dv, torch.zeros_like(dv))

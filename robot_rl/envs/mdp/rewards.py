@@ -9,7 +9,7 @@ from __future__ import annotations
 import torch
 
 from robot_rl.envs.managers.terms import register_term
-from robot_rl.envs.mdp._select import joint_indices
+from robot_rl.envs.mdp._select import constant, joint_indices
 from robot_rl.utils.math import yaw_rotate_inverse, yaw_from_quat
 
 
@@ -112,7 +112,7 @@ def gait_phase_contact(env, period: float = 0.8, offsets: tuple[float, float] = 
     Zero for envs commanded to stand still.
     """
     t = env.episode_time_s[:, None]
-    phase = torch.remainder(t / period + torch.tensor(offsets, device=env.device), 1.0)
+    phase = torch.remainder(t / period + constant(env, offsets), 1.0)
     should_stance = phase < stance_ratio
     contact = env.robot.contact_flags()[:, :2]
     match = (should_stance == contact).float().sum(dim=-1)

@@ -1,0 +1,358 @@
+"""``robot-rl evaluate``: success rates at fixed terrain difficulty, as the paper's Table I.
+
+    robot-rl evaluate baseline=logs/G1-Stones-Baseline/<run> proposed=logs/G1-Stones-Teacher/<run>/model_16000.pt \
+        --num-envs 4096 --out logs/eval/table1
+
+Protocol (numbers page, "Evaluation (Table I)"): for each case (terrain type x difficulty) and each
+checkpoint, ``num_envs`` worlds all get a course of that type drawn at exactly that ``d``; each
+world runs until its FIRST termination and is masked afterwards (its later episodes are not
+counted). A world succeeds when that first ending is the ``course_completed`` time-out (both
+midsoles past the success line). No pushes, no observation noise, a constant forward command.
+A world still walking at the time limit counts as a failure ('time_limit').
+
+Outputs in ``--out``: ``table.md`` / ``table.csv`` (rows: Flat (mid), Flat (high), Height-varying
+(mid), Height-varying (high), Stairs up/down (mid/high); columns: the labels), ``results.json``
+(rates plus per-case termination counts, episode times, distances and the settings), and
+``tracking_<label>_<case>.png`` plots of CoM x and swing-foot x, desired vs actual, for one world,
+when the task has a planner.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import gc
+import json
+import logging
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import torch
+
+from robot_rl.config import ConfigError
+from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
+from robot_rl.envs.vecenv import RslRlVecEnv
+from robot_rl.sim import resolve_device
+from robot_rl.tools.loading import (
+    LoadedPolicy,
+    default_num_envs,
+    evaluation_env_cfg,
+    load_policy,
+    parse_labelled,
+    parse_terrain,
+)
+from robot_rl.tools.reference_view import COM_X, SWING_X, reference_signals
+
+log = logging.getLogger(__name__)
+
+SUCCESS_TERM = "course_completed"
+"""The time-out termination term whose firing counts as a success."""
+
+ROW_NAMES = {"flat": "Flat", "height": "Height-varying", "up_stairs": "Stairs up",
+             "down_stairs": "Stairs down", "flat_ground": "Flat ground"}
+DEFAULT_TERRAINS = ("flat", "height", "up_stairs", "down_stairs")
+DEFAULT_DIFFICULTIES = (("mid", 0.5), ("high", 1.0))
+
+
+@dataclass
+class EvalCase:
+    """One row of the table: a terrain type at one exact difficulty."""
+
+    terrain: str
+    """Terrain name (``loading.TERRAIN_NAMES``)."""
+    level: str
+    """Name of the difficulty ('mid', 'high')."""
+    difficulty: float
+    """The exact d in [0, 1]."""
+
+    @property
+    def row(self) -> str:
+        return f"{ROW_NAMES.get(self.terrain, self.terrain)} ({self.level})"
+
+    @property
+    def slug(self) -> str:
+        return f"{self.terrain}_{self.level}"
+
+
+def default_cases(terrains: Sequence[str] = DEFAULT_TERRAINS,
+                  difficulties: Sequence[tuple[str, float]] = DEFAULT_DIFFICULTIES) -> list[EvalCase]:
+    """Rows in the paper's order: each terrain at each difficulty."""
+    for t in terrains:
+        parse_terrain(t)
+    return [EvalCase(t, name, d) for t in terrains for name, d in difficulties]
+
+
+@dataclass
+class CaseResult:
+    """Outcome of one checkpoint on one case."""
+
+    label: str
+    row: str
+    num_envs: int
+    successes: int
+    success_rate: float
+    outcomes: dict[str, int]
+    """First-episode endings by cause (termination term names, 'time_limit', 'unhealthy')."""
+    mean_episode_s: float
+    mean_distance_m: float
+    steps: int
+    wall_s: float
+    trace: dict[str, list[float]] = field(default_factory=dict, repr=False)
+    """Time series of the tracked world (empty without a planner)."""
+
+
+def run_first_episodes(env: ManagerBasedRLEnv, policy: torch.nn.Module, track_env: int | None = 0,
+                       max_steps: int | None = None) -> dict:
+    """Step all worlds with ``policy`` until each has ended its first episode.
+
+    Returns per-world ``success`` [N] bool, ``outcome`` [N] (list of cause names), ``episode_s`` [N],
+    ``distance_m`` [N] (pelvis x progress at the last step before the ending), the number of
+    control steps and the tracked world's reference trace (if the env has a planner).
+    """
+    tm = env.termination_manager
+    if SUCCESS_TERM not in tm.values:
+        raise ConfigError(f"task has no '{SUCCESS_TERM}' termination term (terms: {sorted(tm.values)}); "
+                          "evaluation counts that time-out as a success")
+    vec = RslRlVecEnv(env)
+    n, dev = env.num_envs, env.device
+    # failures first, so a step that both fails and completes reads as the failure (as the env does)
+    order = [t.name for t, is_to in tm.terms if not is_to] + [t.name for t, is_to in tm.terms if is_to]
+    causes = order + ["time_limit", "unhealthy"]
+    max_steps = max_steps or env.max_episode_length + 1
+
+    finished = torch.zeros(n, dtype=torch.bool, device=dev)
+    success = torch.zeros_like(finished)
+    cause = torch.full((n,), -1, dtype=torch.long, device=dev)
+    end_step = torch.zeros(n, dtype=torch.long, device=dev)
+    spawn_x = env.terrain.table.spawn_pos_w[:, 0].clone()
+    last_x = env.robot.root_pos_w[:, 0].clone()
+    trace: dict[str, list[float]] = {}
+    track = track_env is not None and reference_signals(env) is not None
+
+    def record(t: float) -> None:
+        sig = reference_signals(env)
+        row = {"t": t, "com_x_des": sig["y_des"][track_env, COM_X], "com_x_act": sig["y_act"][track_env, COM_X],
+               "swing_x_des": sig["y_des"][track_env, SWING_X], "swing_x_act": sig["y_act"][track_env, SWING_X]}
+        for key in ("T_s", "V"):
+            if key in sig:
+                row[key] = sig[key][track_env]
+        for key, value in row.items():
+            trace.setdefault(key, []).append(float(value))
+
+    if track:
+        record(0.0)
+    obs = vec.get_observations()
+    steps = 0
+    with torch.inference_mode():
+        for k in range(1, max_steps + 1):
+            actions = policy(obs)
+            obs, _, dones, extras = vec.step(actions)
+            steps = k
+            done = dones.bool()
+            new = done & ~finished
+            hit = torch.stack([tm.values[name] for name in order], dim=-1)  # [N, T]
+            first = torch.where(hit.any(-1), hit.float().argmax(-1), -1)
+            timed_out = k >= env.max_episode_length
+            first = torch.where((first < 0) & timed_out, len(order), first)
+            first = torch.where(first < 0, len(order) + 1, first)
+            ok = tm.values[SUCCESS_TERM] & extras["time_outs"].bool()
+            cause = torch.where(new, first, cause)
+            success |= new & ok
+            end_step = torch.where(new, k, end_step)
+            finished |= done
+            last_x = torch.where(finished, last_x, env.robot.root_pos_w[:, 0])
+            if track and not bool(finished[track_env]):
+                record(k * env.step_dt)
+            if k % 25 == 0 and bool(finished.all()):
+                break
+    unfinished = ~finished
+    cause = torch.where(unfinished, len(order), cause)
+    end_step = torch.where(unfinished, steps, end_step)
+    return {
+        "success": success.cpu(),
+        "outcome": [causes[i] for i in cause.cpu().tolist()],
+        "episode_s": (end_step.float() * env.step_dt).cpu(),
+        "distance_m": (last_x - spawn_x).cpu(),
+        "steps": steps,
+        "trace": trace,
+    }
+
+
+def evaluate_case(loaded: LoadedPolicy, case: EvalCase, num_envs: int, device: str, *, lin_vel_x: float = 0.6,
+                  max_time_s: float = 60.0, randomization: bool = True, seed: int = 0) -> CaseResult:
+    """Run one checkpoint on one case (a fresh env of the checkpoint's task)."""
+    t0 = time.time()
+    cfg = evaluation_env_cfg(loaded.run_cfg.env, num_envs, parse_terrain(case.terrain), case.difficulty,
+                             lin_vel_x=lin_vel_x, max_time_s=max_time_s, randomization=randomization, seed=seed)
+    env = ManagerBasedRLEnv(cfg, device=device)
+    try:
+        out = run_first_episodes(env, loaded.policy)
+    finally:
+        env.close()
+    succ = out["success"]
+    outcomes: dict[str, int] = {}
+    for c in out["outcome"]:
+        outcomes[c] = outcomes.get(c, 0) + 1
+    result = CaseResult(
+        label=loaded.label, row=case.row, num_envs=num_envs, successes=int(succ.sum()),
+        success_rate=float(succ.float().mean()), outcomes=dict(sorted(outcomes.items())),
+        mean_episode_s=float(out["episode_s"].mean()), mean_distance_m=float(out["distance_m"].mean()),
+        steps=out["steps"], wall_s=time.time() - t0, trace=out["trace"])
+    log.info("%s | %s: success %.3f (%d/%d), endings %s, %.1f s", loaded.label, case.row, result.success_rate,
+             result.successes, num_envs, result.outcomes, result.wall_s)
+    del env
+    gc.collect()
+    if str(device).startswith("cuda"):
+        torch.cuda.empty_cache()
+    return result
+
+
+# -- tables and plots ------------------------------------------------------------------------------
+def table_rows(results: list[CaseResult], rows: list[str], labels: list[str]) -> list[list[str]]:
+    by = {(r.row, r.label): r for r in results}
+    out = []
+    for row in rows:
+        out.append([row] + [f"{by[(row, lab)].success_rate:.3f}" if (row, lab) in by else "-" for lab in labels])
+    return out
+
+
+def write_tables(results: list[CaseResult], rows: list[str], labels: list[str], out_dir: Path,
+                 settings: dict) -> dict[str, Path]:
+    """``table.md``, ``table.csv`` and ``results.json`` in ``out_dir``; returns their paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    body = table_rows(results, rows, labels)
+    header = ["Terrain"] + labels
+    md = ["| " + " | ".join(header) + " |", "| " + " | ".join(["---"] + ["---:"] * len(labels)) + " |"]
+    md += ["| " + " | ".join(r) + " |" for r in body]
+    n = sorted({r.num_envs for r in results})
+    md.append("")
+    md.append(f"Success rate over {'/'.join(map(str, n))} envs per cell, each run until its first termination; "
+              f"no pushes, no observation noise, fixed difficulty.")
+    paths = {"md": out_dir / "table.md", "csv": out_dir / "table.csv", "json": out_dir / "results.json"}
+    paths["md"].write_text("\n".join(md) + "\n")
+    with open(paths["csv"], "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows(body)
+    payload = {
+        "rows": rows,
+        "columns": labels,
+        "success_rate": {lab: {r.row: r.success_rate for r in results if r.label == lab} for lab in labels},
+        "details": [{k: v for k, v in asdict(r).items() if k != "trace"} for r in results],
+        "settings": settings,
+    }
+    paths["json"].write_text(json.dumps(payload, indent=2) + "\n")
+    return paths
+
+
+def plot_tracking(trace: dict[str, list[float]], title: str, path: Path) -> Path | None:
+    """CoM x and swing-foot x (stance frame), desired vs actual, over time; None if no trace."""
+    if not trace or len(trace.get("t", ())) < 2:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+    t = trace["t"]
+    for ax, key, name in ((axes[0], "com_x", "CoM x"), (axes[1], "swing_x", "swing foot x")):
+        ax.plot(t, trace[f"{key}_des"], "--", color="tab:orange", label="desired")
+        ax.plot(t, trace[f"{key}_act"], "-", color="tab:blue", label="actual")
+        ax.set_ylabel(f"{name} [m]\n(rel. stance midsole)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right")
+    axes[1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[EvalCase], out_dir: str | Path,
+             num_envs: int | None = None, device: str = "auto", lin_vel_x: float = 0.6, max_time_s: float = 60.0,
+             randomization: bool = True, seed: int = 0, plots: bool = True,
+             overrides: Sequence[str] = ()) -> dict:
+    """Evaluate labelled checkpoints on every case; writes the tables and plots, returns their paths
+    and the results (``{"paths": ..., "results": [CaseResult], "plots": [...]}``)."""
+    dev = resolve_device(device)
+    num_envs = num_envs or default_num_envs(dev)
+    out_dir = Path(out_dir)
+    labels = [label for label, _ in checkpoints]
+    if len(set(labels)) != len(labels):
+        raise ConfigError(f"labels must be unique, got {labels}")
+    results, plots_written = [], []
+    for label, path in checkpoints:
+        loaded = load_policy(path, dev, label=label, overrides=overrides)
+        for case in cases:
+            res = evaluate_case(loaded, case, num_envs, dev, lin_vel_x=lin_vel_x, max_time_s=max_time_s,
+                                randomization=randomization, seed=seed)
+            results.append(res)
+            if plots:
+                p = plot_tracking(res.trace, f"{label}: {case.row}, world 0",
+                                  out_dir / f"tracking_{label}_{case.slug}.png")
+                if p is not None:
+                    plots_written.append(str(p))
+        del loaded
+    settings = {"num_envs": num_envs, "device": dev, "lin_vel_x": lin_vel_x, "max_time_s": max_time_s,
+                "randomization": randomization, "seed": seed, "overrides": list(overrides),
+                "cases": [asdict(c) for c in cases], "checkpoints": {lab: str(p) for lab, p in checkpoints},
+                "plots": plots_written}
+    paths = write_tables(results, [c.row for c in cases], labels, out_dir, settings)
+    return {"paths": paths, "results": results, "plots": plots_written}
+
+
+# -- command line ----------------------------------------------------------------------------------
+def _parse_difficulties(items: Sequence[str]) -> list[tuple[str, float]]:
+    out = []
+    for item in items:
+        name, _, value = item.partition("=")
+        if not value:
+            raise ConfigError(f"difficulty '{item}' must be name=d, e.g. mid=0.5")
+        out.append((name, float(value)))
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="robot-rl evaluate", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("checkpoints", nargs="+", help="[label=]checkpoint: a model_<it>.pt or a run folder")
+    p.add_argument("--labels", nargs="+", default=None, help="labels of the checkpoints given without one, in order")
+    p.add_argument("--num-envs", type=int, default=None, help="worlds per case (default 4096 on GPU, 8 on CPU)")
+    p.add_argument("--device", default="auto", help="auto, cpu or cuda:<i>")
+    p.add_argument("--terrains", nargs="+", default=list(DEFAULT_TERRAINS),
+                   help=f"terrain rows (default {' '.join(DEFAULT_TERRAINS)})")
+    p.add_argument("--difficulties", nargs="+", default=[f"{n}={d}" for n, d in DEFAULT_DIFFICULTIES],
+                   help="name=d pairs (default mid=0.5 high=1.0)")
+    p.add_argument("--vx", type=float, default=0.6, help="forward command [m/s]")
+    p.add_argument("--max-time-s", type=float, default=60.0, help="time limit of an episode [s] (a failure)")
+    p.add_argument("--no-randomization", action="store_true", help="drop the startup randomisation events too")
+    p.add_argument("--seed", type=int, default=0, help="env seed (same courses for every checkpoint)")
+    p.add_argument("--out", default=None, help="output folder (default logs/eval/<date-time>)")
+    p.add_argument("--no-plots", action="store_true", help="skip the tracking plots")
+    p.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="changes to each run's config.yaml, e.g. env.sim.solver_iterations=20")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    specs = [parse_labelled(c) for c in args.checkpoints]
+    if args.labels:
+        bare = [i for i, c in enumerate(args.checkpoints) if "=" not in c]
+        if len(args.labels) != len(bare):
+            raise ConfigError(f"{len(args.labels)} labels for {len(bare)} unlabelled checkpoints")
+        for i, label in zip(bare, args.labels):
+            specs[i] = (label, specs[i][1])
+    cases = default_cases(args.terrains, _parse_difficulties(args.difficulties))
+    out = args.out or f"logs/eval/{time.strftime('%Y-%m-%d_%H-%M-%S')}"
+    res = evaluate(specs, cases, out, num_envs=args.num_envs, device=args.device, lin_vel_x=args.vx,
+                   max_time_s=args.max_time_s, randomization=not args.no_randomization, seed=args.seed,
+                   plots=not args.no_plots, overrides=args.override)
+    print(res["paths"]["md"].read_text(), end="")
+    log.info("wrote %s", ", ".join(str(p) for p in res["paths"].values()))
+    return 0
