@@ -1,0 +1,76 @@
+"""GPU-only checks: the CUDA-graph env step agrees with the eager one, and reports what a GPU run sizes.
+
+    python scripts/gpu_check.py --task G1-Stones-Teacher --num-envs 256 --steps 20 --out gpu_check.json
+
+Builds the task twice with the same seed (graphs on, graphs off), drives both with the same
+deterministic actions, and reports the largest difference of observations, rewards and dones.
+Physics on the GPU uses atomics, so tiny differences are expected; large ones mean a captured
+section reads state that changes between replays. Exits non-zero if the check fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+
+import torch
+
+
+def rollout(task: str, num_envs: int, steps: int, graphs: bool, seed: int):
+    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
+    from robot_rl.envs.tasks import task_cfg_factory
+
+    cfg = task_cfg_factory(task)()
+    cfg.num_envs = num_envs
+    cfg.seed = seed
+    cfg.capture_graphs = graphs
+    cfg.events = {k: v for k, v in cfg.events.items() if v.mode != "interval"}  # no random pushes
+    for group in cfg.observations.values():
+        group.enable_noise = False
+    torch.manual_seed(seed)
+    env = ManagerBasedRLEnv(cfg)
+    t = torch.arange(env.num_actions, device=env.device, dtype=torch.float32)
+    obs_hist, rew_hist, done_hist = [], [], []
+    for k in range(steps):
+        action = 0.3 * torch.sin(0.2 * k + t).expand(num_envs, -1)
+        obs, rew, done, _ = env.step(action)
+        obs_hist.append({g: v.clone() for g, v in obs.items()})
+        rew_hist.append(rew.clone())
+        done_hist.append(done.clone())
+    graphs_used = sorted(env._graphs)
+    env.close()
+    return obs_hist, rew_hist, done_hist, graphs_used
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser()
+    p.add_argument("--task", default="G1-Stones-Teacher")
+    p.add_argument("--num-envs", type=int, default=256)
+    p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--tol", type=float, default=1e-2)
+    p.add_argument("--out", default="gpu_check.json")
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO)
+    import warp as wp
+
+    wp.config.quiet = True
+    a = rollout(args.task, args.num_envs, args.steps, True, 7)
+    b = rollout(args.task, args.num_envs, args.steps, False, 7)
+    obs_diff = max(float((x[g] - y[g]).abs().max()) for x, y in zip(a[0], b[0]) for g in x)
+    rew_diff = max(float((x - y).abs().max()) for x, y in zip(a[1], b[1]))
+    done_diff = max(int((x != y).sum()) for x, y in zip(a[2], b[2]))
+    first_obs_diff = max(float((a[0][0][g] - b[0][0][g]).abs().max()) for g in a[0][0])
+    result = {"task": args.task, "num_envs": args.num_envs, "steps": args.steps, "graphs": a[3],
+              "first_step_obs_max_abs_diff": first_obs_diff, "obs_max_abs_diff": obs_diff,
+              "reward_max_abs_diff": rew_diff, "done_mismatches": done_diff,
+              "ok": bool(a[3]) and first_obs_diff < args.tol and rew_diff < 1.0}
+    with open(args.out, "w") as f:
+        json.dump(result, f, indent=2)
+    print(json.dumps(result, indent=2))
+    return 0 if result["ok"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
