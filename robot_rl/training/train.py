@@ -22,6 +22,7 @@ from robot_rl.envs.vecenv import RslRlVecEnv
 from robot_rl.sim import resolve_device
 from robot_rl.training.agent_cfg import AgentCfg, to_rsl_rl
 from robot_rl.training.checkpoints import resolve_checkpoint
+from robot_rl.training.distributed import configure_for_rank
 from robot_rl.training.runners import BCRunner, PPORunner
 
 log = logging.getLogger(__name__)
@@ -131,26 +132,30 @@ def build_runner(cfg: TrainCfg, env: ManagerBasedRLEnv, run_dir: Path | None):
     return runner_cls(vec, rsl_cfg, log_dir=str(run_dir) if run_dir else None, device=str(env.device))
 
 
-def train(cfg: TrainCfg, on_run_dir=None) -> Path:
-    """Run (or continue) one training run; returns the run folder.
+def train(cfg: TrainCfg, on_run_dir=None) -> Path | None:
+    """Run (or continue) one training run; returns the run folder (None on ranks other than 0).
 
     ``on_run_dir(path)`` is called as soon as the run folder exists (the pipeline records it so
     that a run killed mid-way can be resumed).
     """
+    ranks = configure_for_rank(cfg)
+    if ranks.distributed:
+        torch.cuda.set_device(ranks.local_rank)
     torch.manual_seed(cfg.seed)
     cfg.env.seed = cfg.seed
-    run_dir = make_run_dir(cfg)
-    if on_run_dir is not None:
-        on_run_dir(run_dir)
-    save_yaml(cfg, run_dir / ("config.yaml" if not cfg.resume else "config_resume.yaml"))
-    logging.getLogger().addHandler(_file_handler(run_dir / "train.log"))
-    log.info("run folder %s", run_dir)
+    run_dir = make_run_dir(cfg) if ranks.is_main else None
+    if run_dir is not None:
+        if on_run_dir is not None:
+            on_run_dir(run_dir)
+        save_yaml(cfg, run_dir / ("config.yaml" if not cfg.resume else "config_resume.yaml"))
+        logging.getLogger().addHandler(_file_handler(run_dir / "train.log"))
+        log.info("run folder %s", run_dir)
 
     env = ManagerBasedRLEnv(cfg.env, device=cfg.device)
     runner = build_runner(cfg, env, run_dir)
     start_it = 0
     if cfg.resume:
-        ckpt = resolve_checkpoint(cfg.resume)
+        ckpt = resolve_checkpoint(cfg.resume)  # every rank loads the same checkpoint
         runner.load(str(ckpt), map_location=str(env.device))
         start_it = runner.current_learning_iteration + 1
         runner.current_learning_iteration = start_it
