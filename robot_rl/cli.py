@@ -75,12 +75,10 @@ def cmd_list(args: list[str]) -> int:
 
 
 def cmd_help(args: list[str]) -> int:
-    from robot_rl.training.train import resolve_train_cfg, TrainCfg
+    """Every ``train`` key with its type, class default and doc (task defaults: see config.yaml of a run)."""
+    from robot_rl.training.train import TrainCfg
 
-    yamls, overrides = _split_args(args)
-    cfg = resolve_train_cfg(yamls, overrides)
     print(format_help(TrainCfg))
-    del cfg
     return 0
 
 
