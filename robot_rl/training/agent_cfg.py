@@ -28,17 +28,29 @@ class PPOCfg:
     """PPO hyperparameters (numbers page, teacher column by default)."""
 
     num_learning_epochs: int = 5
+    """Passes over the rollout per iteration."""
     num_mini_batches: int = 4
+    """Mini-batches per pass."""
     clip_param: float = 0.2
+    """PPO ratio clip (teacher 0.2, finetune 0.1)."""
     gamma: float = 0.99
+    """Discount factor."""
     lam: float = 0.95
+    """GAE lambda."""
     value_loss_coef: float = 1.0
+    """Weight of the value loss."""
     entropy_coef: float = 0.008
+    """Entropy bonus (teacher 0.008, finetune 0.003)."""
     learning_rate: float = 1e-3
+    """Adam learning rate (teacher 1e-3, finetune 1e-4); adapted by the KL schedule."""
     max_grad_norm: float = 1.0
+    """Gradient norm clip."""
     use_clipped_value_loss: bool = True
+    """Clip the value update like the policy ratio."""
     schedule: Literal["adaptive", "fixed"] = "adaptive"
+    """Learning-rate schedule; 'adaptive' keeps the KL near ``desired_kl``."""
     desired_kl: float = 0.01
+    """Target KL divergence of the adaptive schedule."""
 
 
 @dataclass
@@ -46,10 +58,15 @@ class DistillationCfg:
     """Behaviour-cloning hyperparameters (numbers page, distillation column)."""
 
     num_learning_epochs: int = 10
+    """Passes over the collected data per iteration."""
     gradient_length: int = 2
+    """Steps accumulated per gradient update."""
     learning_rate: float = 5e-4
+    """Adam learning rate."""
     max_grad_norm: float = 2.0
+    """Gradient norm clip."""
     loss_type: Literal["mse", "huber"] = "huber"
+    """Behaviour-cloning loss between student and teacher actions."""
 
 
 @dataclass
