@@ -34,7 +34,7 @@ from tensordict import TensorDict
 
 from robot_rl.config import to_dict
 from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
-from robot_rl.tools.loading import LoadedPolicy, evaluation_env_cfg, load_policy
+from robot_rl.tools.loading import evaluation_env_cfg, load_policy
 
 log = logging.getLogger(__name__)
 
@@ -69,18 +69,19 @@ def observation_layout(env: ManagerBasedRLEnv, groups: Sequence[str]) -> list[di
     return out
 
 
-def policy_layout(env: ManagerBasedRLEnv, loaded: LoadedPolicy) -> dict:
-    """The ``policy.json`` content (see the module docstring)."""
+def policy_layout(env: ManagerBasedRLEnv, obs_groups: Sequence[str], task: str = "", checkpoint: str = "",
+                  iteration: int = -1) -> dict:
+    """The ``policy.json`` content (see the module docstring) for a policy reading ``obs_groups`` of ``env``."""
     cfg, m = env.cfg, env.mj_model
-    terms = observation_layout(env, loaded.obs_groups)
+    terms = observation_layout(env, obs_groups)
     gain = m.actuator_gainprm[:, 0].tolist()
     damping = (-m.actuator_biasprm[:, 2]).tolist()
     return {
         "version": LAYOUT_VERSION,
-        "task": loaded.run_cfg.task,
-        "checkpoint": str(loaded.checkpoint),
-        "iteration": loaded.iteration,
-        "obs_groups": loaded.obs_groups,
+        "task": task,
+        "checkpoint": str(checkpoint),
+        "iteration": iteration,
+        "obs_groups": list(obs_groups),
         "obs_dim": sum(t["dim"] for t in terms),
         "obs_terms": terms,
         "action_dim": env.num_actions,
@@ -131,13 +132,15 @@ def export_policy(checkpoint: str | Path, out_dir: str | Path | None = None, ato
     """Export a checkpoint's actor/student (CPU, float32) and check it; see the module docstring."""
     import onnxruntime as ort
 
+    for name in ("onnx_ir", "onnxscript"):  # their INFO lines drown the export log
+        logging.getLogger(name).setLevel(logging.WARNING)
     loaded = load_policy(checkpoint, "cpu", overrides=overrides)
     policy = loaded.policy.cpu().eval()
     out_dir = Path(out_dir) if out_dir is not None else loaded.checkpoint.parent / "exported"
     out_dir.mkdir(parents=True, exist_ok=True)
     env = ManagerBasedRLEnv(evaluation_env_cfg(loaded.run_cfg.env, 2, lin_vel_x=None, max_time_s=None),
                             device="cpu")
-    layout = policy_layout(env, loaded)
+    layout = policy_layout(env, loaded.obs_groups, loaded.run_cfg.task, str(loaded.checkpoint), loaded.iteration)
     dims = env.observation_manager.group_dims
     x = _check_inputs(policy, env, num_random, seed)
     env.close()
