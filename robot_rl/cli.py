@@ -5,6 +5,10 @@ Commands:
     pipeline  teacher PPO -> distillation -> student finetune, resumable (variant=proposed|fixed_T|no_momentum)
     list      list the registered tasks
     help      show every config key of ``train`` with its type, default and doc
+    evaluate  success rates at fixed difficulty (Table I) of labelled checkpoints (``--help`` for options)
+    play      run a checkpoint in a few worlds and log them to rerun (.rrd file or --spawn)
+    export    actor/student with its normaliser as TorchScript + ONNX, checked, plus policy.json
+    sim2sim   an exported policy in plain MuJoCo on a long mixed course with pushes
 """
 
 from __future__ import annotations
@@ -82,7 +86,20 @@ def cmd_help(args: list[str]) -> int:
     return 0
 
 
-COMMANDS = {"train": cmd_train, "pipeline": cmd_pipeline, "list": cmd_list, "help": cmd_help}
+def _tool(name: str):
+    """A command backed by ``robot_rl.tools.<name>.main(argv)`` (argparse options, imported on use)."""
+
+    def run(args: list[str]) -> int:
+        import importlib
+
+        return importlib.import_module(f"robot_rl.tools.{name}").main(args)
+
+    return run
+
+
+COMMANDS = {"train": cmd_train, "pipeline": cmd_pipeline, "list": cmd_list, "help": cmd_help,
+            "evaluate": _tool("evaluate"), "play": _tool("play"), "export": _tool("export"),
+            "sim2sim": _tool("sim2sim")}
 
 
 def main(argv: list[str] | None = None) -> int:
