@@ -76,6 +76,9 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
     for _ in range(10):
         env_step()
     env_s = _timeit(env_step, steps, repeats, dev)
+    # where an env step's time goes: each fixed-shape section alone (graphs replayed when enabled)
+    post_s = _timeit(lambda: env._run("post_physics", env._post_physics), steps, repeats, dev)
+    obs_s = _timeit(lambda: env._run("observations", env._observe), steps, repeats, dev)
     max_con = int(env.sim.max_contacts_per_world())
     max_efc = int(env.sim.max_constraints_per_world())
     overflow = float(env._health_counts["overflow"])
@@ -89,6 +92,8 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
     runner.learn(ppo_iters)
     _sync(dev)
     iter_s = (time.perf_counter() - t0) / ppo_iters
+    # the update alone, on the rollout left in storage
+    update_s = _timeit(runner.alg.update, 1, max(repeats, 2), dev)
     n_steps = cfg.agent.num_steps_per_env
 
     out = {
@@ -100,9 +105,15 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
         "env_step_ms": env_s * 1e3,
         "env_steps_per_s": num_envs / env_s,
         "env_vs_physics": physics_s / env_s,
+        "post_physics_ms": post_s * 1e3,
+        "observations_ms": obs_s * 1e3,
+        "resets_and_rest_ms": (env_s - physics_s - post_s - obs_s) * 1e3,
+        "capture_graphs": bool(env._use_graphs),
         "ppo_iteration_s": iter_s,
         "ppo_env_steps_per_s": n_steps * num_envs / iter_s,
-        "ppo_floor_s": n_steps * physics_s,
+        "ppo_update_s": update_s,
+        "ppo_floor_s": n_steps * physics_s + update_s,
+        "ppo_vs_floor": (n_steps * physics_s + update_s) / iter_s,
         "max_contacts_per_world": max_con,
         "max_constraints_per_world": max_efc,
         "nconmax": cfg.env.sim.nconmax,
@@ -146,14 +157,16 @@ def main(argv: list[str] | None = None) -> int:
         "command": " ".join(sys.argv),
     }
     Path(args.out).write_text(json.dumps({"meta": meta, "results": rows}, indent=2))
-    hdr = (f"{'envs':>6} {'physics M/s':>12} {'env M/s':>9} {'env/phys':>9} {'PPO it s':>9} "
-           f"{'PPO k/s':>9} {'maxcon':>7} {'maxefc':>7} {'ovfl':>5}")
+    hdr = (f"{'envs':>6} {'graphs':>6} {'phys ms':>8} {'post ms':>8} {'obs ms':>7} {'env ms':>7} {'env/phys':>9} "
+           f"{'PPO it s':>9} {'upd s':>6} {'PPO k/s':>8} {'floor%':>7} {'maxcon':>7} {'maxefc':>7} {'ovfl':>5}")
     print(f"# {meta['device']}  {meta['date']}")
     print(hdr)
     for r in rows:
-        print(f"{r['num_envs']:>6} {r['physics_env_steps_per_s'] / 1e6:>12.3f} {r['env_steps_per_s'] / 1e6:>9.3f} "
-              f"{r['env_vs_physics']:>9.2f} {r['ppo_iteration_s']:>9.3f} {r['ppo_env_steps_per_s'] / 1e3:>9.1f} "
-              f"{r['max_contacts_per_world']:>7} {r['max_constraints_per_world']:>7} {r['overflow_resets']:>5.0f}")
+        print(f"{r['num_envs']:>6} {str(r['capture_graphs']):>6} {r['physics_step_ms']:>8.2f} {r['post_physics_ms']:>8.2f} "
+              f"{r['observations_ms']:>7.2f} {r['env_step_ms']:>7.2f} {r['env_vs_physics']:>9.2f} "
+              f"{r['ppo_iteration_s']:>9.3f} {r['ppo_update_s']:>6.3f} {r['ppo_env_steps_per_s'] / 1e3:>8.1f} "
+              f"{100 * r['ppo_vs_floor']:>6.0f}% {r['max_contacts_per_world']:>7} {r['max_constraints_per_world']:>7} "
+              f"{r['overflow_resets']:>5.0f}")
     return 0
 
 
