@@ -1,0 +1,74 @@
+"""scripts/plot_planner.py: the planner walked by an ideal point mass, its figure and per-step numbers."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("matplotlib")
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "plot_planner.py"
+
+
+def _load_script():
+    spec = importlib.util.spec_from_file_location("plot_planner", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses resolve string annotations through sys.modules
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def plot_planner():
+    return _load_script()
+
+
+def test_figure_and_regulated_energy_on_moderate_course(plot_planner, tmp_path, capsys):
+    # Level 3 (d in [0.3, 0.4)): stone spacing U(0.3, 0.3 + 0.4 d) <= 0.46 m, height steps <= +/-0.08 m.
+    # Spacing matters because u_des is clipped to +/-1 m/s (PlannerConfig.u_max): the pre-impact
+    # vertical CoM velocity the impact map needs to land on E* grows in magnitude with the step length l,
+    # roughly u = [z (sqrt(E* + lam^2 ((1 - eps) l)^2) - sqrt(E* + lam^2 (eps l)^2)) + h xdot] / l, which
+    # is more negative for longer steps (and for steps down). On long steps u_des saturates at -1 m/s
+    # near impact and E+ overshoots E*: with this driver by up to ~0.1 at level 6 and ~0.3 at level 9,
+    # flat stones at level 9 (spacing up to 0.7 m, no height change) included. On this course u_des is
+    # not saturated at any impact and E+ stays within ~0.02 of E*.
+    out = tmp_path / "planner.png"
+    rec = plot_planner.main(["--out", str(out), "--level", "3", "--seed", "3", "--steps", "8"])
+
+    assert out.is_file()
+    data = out.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    assert len(data) > 50_000  # three panels with curves, not an empty canvas
+
+    # one foot switch per step, all recorded; the run ends on the landing of step 8
+    assert len(rec.steps) == 9
+    assert int(rec.foot_switch.sum()) == 9
+    assert [s.stance_index for s in rec.steps] == list(range(9))
+    assert np.all(np.diff(rec.t) > 0)
+
+    # step times within [t_min, t_max] at every update
+    assert np.all((rec.T_s >= 0.2 - 1e-9) & (rec.T_s <= 0.5 + 1e-9))
+    assert np.all((rec.step_times >= 0.2 - 1e-9) & (rec.step_times <= 0.5 + 1e-9))
+    # each step lasted exactly its T_s (exact switching)
+    for a, b in zip(rec.steps[:-1], rec.steps[1:]):
+        assert b.t - a.t == pytest.approx(a.T_s, abs=1e-6)
+
+    # post-impact orbital energy of every step (the first one starts from rest) close to E* = 0.6
+    E = rec.energies
+    assert len(E) == 8
+    assert np.all(np.abs(E - 0.6) < 0.1), E
+    # the point-mass measurement agrees with the planner's own diagnostic (same state, impact map)
+    np.testing.assert_allclose(E, [s.E_plus_planner for s in rec.steps[1:]], atol=1e-6)
+
+    # the feet land on the planned footholds (x, z), the CoM behind the new stance foot
+    for s in rec.steps[1:]:
+        i = np.flatnonzero(rec.foot_switch)[s.k]
+        np.testing.assert_allclose(rec.stance_w[i, [0, 2]], s.foothold[[0, 2]], atol=1e-9)
+        assert s.p_plus < 0
+
+    printed = capsys.readouterr().out
+    assert "E+" in printed and str(out) in printed
