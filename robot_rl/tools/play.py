@@ -11,7 +11,7 @@ with ``--out``). All worlds share the simulation origin, so world ``i`` is drawn
 Logged per world (``world_<i>/...``, see ``rerun_log``): the robot's collision capsules (or its
 meshes with ``--meshes``) and body origins, the course's stones as boxes and its planned footholds
 (re-logged when the world's course changes on reset), the whole-body CoM and, when the task has a
-planner, the CoM reference; plots under ``plots/world_<i>/``: forward speed, CoM x and swing-foot x
+planner, the CoM reference and the swing foot's target foothold; plots under ``plots/world_<i>/``: forward speed, CoM x and swing-foot x
 desired vs actual, step time T_s and the CLF value V when the reference manager exposes them.
 By default the worlds run under evaluation conditions (no pushes, no observation noise, constant
 command); ``--train-conditions`` keeps the run's own settings.
@@ -90,6 +90,9 @@ class EnvLogger:
             self.scene.scalar(f"plots/{p}/vx", vx[j])
             if com_ref is not None:
                 self.scene.points(f"{p}/com/reference", com_ref[j], colors=COM_REF_COLOR, radii=0.03)
+            if sig is not None and "next_foothold_w" in sig:
+                self.scene.points(f"{p}/reference/next_foothold", _np(sig["next_foothold_w"][i]),
+                                  colors=COM_REF_COLOR, radii=0.04)
             if sig is not None:
                 self.scene.scalar(f"plots/{p}/com_x/desired", sig["y_des"][i, COM_X])
                 self.scene.scalar(f"plots/{p}/com_x/actual", sig["y_act"][i, COM_X])

@@ -3,7 +3,8 @@
 The tools only read: ``env.reference`` (None for tasks without the planner) is expected to expose
 desired outputs ``y_des [N, 21]`` and actual outputs ``y_act [N, 21]`` (order
 ``robot_rl.references.outputs.OUTPUT_NAMES``), and optionally the CLF value ``V [N]``, the step
-time ``T_s [N]`` and the stance side ``stance_side [N]``. Each is looked up under a few names
+time ``T_s [N]``, the stance side ``stance_side [N]`` and the swing foot's target
+``next_foothold_w [N, 3]``. Each is looked up under a few names
 (directly on the manager, on its ``output`` / ``planner.output``); a missing one is reported once
 and the dependent plot or log is skipped.
 """
@@ -24,6 +25,7 @@ _CANDIDATES: dict[str, tuple[str, ...]] = {
     "V": ("V", "clf_V", "clf.V", "output.V"),
     "T_s": ("T_s", "output.T_s", "planner.output.T_s"),
     "stance_side": ("stance_side", "output.stance_side", "planner.output.stance_side"),
+    "next_foothold_w": ("next_foothold_w", "output.next_foothold_w", "planner.output.next_foothold_w"),
 }
 REQUIRED = ("y_des", "y_act")
 COM_X = OUTPUT_NAMES.index("com_x")

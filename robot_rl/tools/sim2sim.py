@@ -293,7 +293,7 @@ class Sim2Sim:
                     ang = self.rng.uniform(0.0, 2.0 * np.pi)
                     push_force = cfg.push_force * np.array([np.cos(ang), np.sin(ang), 0.0])
                     push_end = t + cfg.push_duration_s
-                    pushes.append({"t": round(t, 4), "force": push_force.round(3).tolist(), "x": float(d.qpos[0])})
+                    pushes.append({"t": round(t, 4), "force": push_force.round(4).tolist(), "x": float(d.qpos[0])})
                     next_push = t + self.rng.uniform(*cfg.push_interval_s)
                     if scene is not None:
                         scene.set_time(t, k)

@@ -1,0 +1,131 @@
+"""robot-rl evaluate: exact-difficulty courses, first-episode success counting, Table I files, plots."""
+
+import csv
+import json
+
+import pytest
+import torch
+
+from robot_rl.cli import main as cli_main
+from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
+from robot_rl.envs.tasks import task_cfg_factory
+from robot_rl.terrains import CourseTable, TerrainConfig, TerrainType
+from robot_rl.tools.evaluate import EvalCase, default_cases, evaluate, plot_tracking, run_first_episodes
+from robot_rl.tools.loading import evaluation_env_cfg, load_policy
+from robot_rl.tools.reference_view import reference_signals
+from robot_rl.training.train import resolve_train_cfg, train
+
+ROWS = ["Flat (mid)", "Flat (high)", "Height-varying (mid)", "Height-varying (high)",
+        "Stairs up (mid)", "Stairs up (high)", "Stairs down (mid)", "Stairs down (high)"]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    """A freshly initialised checkpoint: one PPO iteration of G1-Flat-Baseline on 4 worlds."""
+    root = tmp_path_factory.mktemp("runs")
+    return train(resolve_train_cfg([], ["task=G1-Flat-Baseline", "env.num_envs=4", "agent.max_iterations=1",
+                                        "agent.num_steps_per_env=4", "device=cpu", f"log_root={root}"]))
+
+
+def test_course_generation_at_an_exact_difficulty():
+    cfg = TerrainConfig()
+    table = CourseTable(cfg, 64)
+    gen = torch.Generator().manual_seed(0)
+    for d in (0.5, 1.0):
+        table.generate(None, 9, torch.full((64,), int(TerrainType.HEIGHT_STONES)), gen, difficulty=d)
+        assert torch.all(table.difficulty == d)
+        x = table.footholds_w[:, : cfg.num_stones + 1, 0]
+        spacing = x[:, 1:] - x[:, :-1]
+        assert spacing.min() >= cfg.spacing_min - 1e-5
+        assert spacing.max() <= cfg.spacing_min + cfg.spacing_range * d + 1e-5
+        dz = table.footholds_w[:, 1: cfg.num_stones + 1, 2].diff(dim=1)
+        assert dz.abs().max() <= cfg.height_step_range * d + 1e-5
+        assert dz.abs().max() > 0.5 * cfg.height_step_range * d  # the full range is used
+    # without the override the level's random d in [l/10, (l+1)/10) is kept
+    table.generate(None, 3, None, gen)
+    assert torch.all((table.difficulty >= 0.3) & (table.difficulty < 0.4))
+
+
+def test_evaluation_env_is_fixed_noise_free_and_push_free():
+    base = task_cfg_factory("G1-Stones-Baseline")()
+    assert base.observations["policy"].enable_noise and "push" in base.events
+    cfg = evaluation_env_cfg(base, 3, TerrainType.UP_STAIRS, 0.5)
+    assert not any(g.enable_noise for g in cfg.observations.values())
+    assert all(ev.mode != "interval" for ev in cfg.events.values())
+    assert cfg.commands.standing_fraction == 0.0 and cfg.commands.lin_vel_x == (0.6, 0.6)
+    env = ManagerBasedRLEnv(cfg, device="cpu")
+    table = env.terrain.table
+    assert torch.all(table.terrain_type == int(TerrainType.UP_STAIRS)) and torch.all(table.difficulty == 0.5)
+    env.step(torch.zeros(3, env.num_actions))
+    assert torch.all(table.difficulty == 0.5)  # also for courses drawn on later resets
+
+
+def test_evaluate_writes_the_table_with_all_rows(run_dir, tmp_path):
+    res = evaluate([("baseline", run_dir)], default_cases(), tmp_path / "eval", num_envs=2, device="cpu")
+    md = res["paths"]["md"].read_text()
+    for row in ROWS:
+        assert f"| {row} |" in md
+    assert md.splitlines()[0] == "| Terrain | baseline |"
+    with open(res["paths"]["csv"]) as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ["Terrain", "baseline"] and [r[0] for r in rows[1:]] == ROWS
+    data = json.loads(res["paths"]["json"].read_text())
+    assert data["rows"] == ROWS and data["columns"] == ["baseline"]
+    for detail in data["details"]:
+        assert sum(detail["outcomes"].values()) == detail["num_envs"] == 2  # one ending per world
+        assert 0.0 <= detail["success_rate"] <= 1.0
+    assert not res["plots"]  # no planner in this task: no tracking plot
+
+
+def test_each_world_counts_its_first_episode_once(run_dir, tmp_path):
+    """A success line behind the spawn: every world completes at its first step, and only that counts."""
+    case = EvalCase("flat", "mid", 0.5)
+    res = evaluate([("a", run_dir), ("b", run_dir)], [case], tmp_path, num_envs=3, device="cpu",
+                   overrides=["env.terrain.num_stones=1", "env.terrain.goal_distance=-1.0"], plots=False)
+    for r in res["results"]:
+        assert r.success_rate == 1.0 and r.outcomes == {"course_completed": 3} and r.steps <= 25
+    data = json.loads((tmp_path / "results.json").read_text())
+    assert data["success_rate"] == {"a": {"Flat (mid)": 1.0}, "b": {"Flat (mid)": 1.0}}
+
+
+class _StubReference:
+    """Stands in for a reference manager: desired/actual outputs that follow the robot."""
+
+    def __init__(self, env):
+        self.env = env
+        self.y_act = torch.zeros(env.num_envs, 21)
+        self.y_des = torch.zeros(env.num_envs, 21)
+        self.V = torch.zeros(env.num_envs)
+
+    def update(self):
+        self.y_act[:, 0] = self.env.robot.com_pos_w[:, 0] - self.env.robot.foot_pos_w[:, 0, 0]
+        self.y_des[:, 0] = self.y_act[:, 0] + 0.05
+        self.V.fill_(1.0)
+
+    def reset(self, env_ids):
+        pass
+
+    def log(self):
+        return {}
+
+
+def test_tracking_trace_and_plot_from_a_reference(run_dir, tmp_path):
+    loaded = load_policy(run_dir, "cpu")
+    env = ManagerBasedRLEnv(evaluation_env_cfg(loaded.run_cfg.env, 2, TerrainType.FLAT_STONES, 0.5), device="cpu")
+    assert reference_signals(env) is None
+    env.reference = _StubReference(env)
+    assert set(reference_signals(env)) >= {"y_des", "y_act", "V"}
+    out = run_first_episodes(env, loaded.policy, max_steps=30)
+    trace = out["trace"]
+    assert len(trace["t"]) >= 2 and trace["V"][-1] == 1.0
+    assert trace["com_x_des"][-1] == pytest.approx(trace["com_x_act"][-1] + 0.05, abs=1e-6)
+    png = plot_tracking(trace, "stub", tmp_path / "tracking.png")
+    assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_cli_evaluate(run_dir, tmp_path, capsys):
+    rc = cli_main(["evaluate", f"baseline={run_dir}", "--terrains", "height", "--difficulties", "high=1.0",
+                   "--num-envs", "2", "--device", "cpu", "--out", str(tmp_path), "--no-plots"])
+    assert rc == 0
+    assert "| Height-varying (high) |" in capsys.readouterr().out
+    assert (tmp_path / "table.csv").is_file()
