@@ -69,7 +69,7 @@ class RobotGeoms:
         size = model.geom_size
         names = [model.geom(g).name for g in range(model.ngeom)]
         self._capsule_colors = [SOLE_COLOR if "sole" in names[g] else ROBOT_COLOR for g in self.capsules]
-        self._mesh_names = [names[g] or f"geom_{g}" for g in self.meshes]
+        self._mesh_names = [names[g] or f"{model.body(model.geom_bodyid[g]).name}_{g}" for g in self.meshes]
         self._size = size
 
     def log_static(self, rec: rr.RecordingStream, prefix: str) -> None:
