@@ -128,21 +128,21 @@ def run_first_episodes(env: ManagerBasedRLEnv, policy: torch.nn.Module, track_en
     end_step = torch.zeros(n, dtype=torch.long, device=dev)
     spawn_x = env.terrain.table.spawn_pos_w[:, 0].clone()
     last_x = env.robot.root_pos_w[:, 0].clone()
-    trace: dict[str, list[float]] = {}
     track = track_env is not None and reference_signals(env) is not None
+    keys = ["com_x_des", "com_x_act", "swing_x_des", "swing_x_act"]
+    if track:
+        keys += [k for k in ("T_s", "V") if k in reference_signals(env)]
+    rows: list[torch.Tensor] = []  # one [len(keys)] device tensor per step: no host sync in the loop
 
-    def record(t: float) -> None:
+    def record() -> None:
         sig = reference_signals(env)
-        row = {"t": t, "com_x_des": sig["y_des"][track_env, COM_X], "com_x_act": sig["y_act"][track_env, COM_X],
-               "swing_x_des": sig["y_des"][track_env, SWING_X], "swing_x_act": sig["y_act"][track_env, SWING_X]}
-        for key in ("T_s", "V"):
-            if key in sig:
-                row[key] = sig[key][track_env]
-        for key, value in row.items():
-            trace.setdefault(key, []).append(float(value))
+        values = {"com_x_des": sig["y_des"][track_env, COM_X], "com_x_act": sig["y_act"][track_env, COM_X],
+                  "swing_x_des": sig["y_des"][track_env, SWING_X], "swing_x_act": sig["y_act"][track_env, SWING_X]}
+        values.update({k: sig[k][track_env] for k in ("T_s", "V") if k in sig})
+        rows.append(torch.stack([values[k].float() for k in keys]))
 
     if track:
-        record(0.0)
+        record()
     obs = vec.get_observations()
     steps = 0
     with torch.inference_mode():
@@ -163,13 +163,20 @@ def run_first_episodes(env: ManagerBasedRLEnv, policy: torch.nn.Module, track_en
             end_step = torch.where(new, k, end_step)
             finished |= done
             last_x = torch.where(finished, last_x, env.robot.root_pos_w[:, 0])
-            if track and not bool(finished[track_env]):
-                record(k * env.step_dt)
+            if track:
+                record()
             if k % 25 == 0 and bool(finished.all()):
                 break
     unfinished = ~finished
     cause = torch.where(unfinished, len(order), cause)
     end_step = torch.where(unfinished, steps, end_step)
+    trace: dict[str, list[float]] = {}
+    if track:
+        # the tracked world's first episode: steps 0 .. end - 1 (at its ending step the env already reset it)
+        last = int(end_step[track_env]) if bool(finished[track_env]) else steps + 1
+        values = torch.stack(rows[:last]).cpu()
+        trace["t"] = [i * env.step_dt for i in range(values.shape[0])]
+        trace.update({key: values[:, j].tolist() for j, key in enumerate(keys)})
     return {
         "success": success.cpu(),
         "outcome": [causes[i] for i in cause.cpu().tolist()],
