@@ -253,3 +253,19 @@ def test_config_validation():
         TerrainConfig(type_proportions=(1.0, 0.0))
     with pytest.raises(ValueError, match="max_level"):
         TerrainConfig(max_level=10)
+
+
+def test_sorted_lookup_equals_the_general_one_on_every_course_type():
+    """The per-step binary-search lookup gives the same heights as the all-boxes comparison."""
+    import torch
+
+    from robot_rl.terrains import CourseTable, TerrainConfig, terrain_height, terrain_height_sorted
+
+    cfg = TerrainConfig(type_proportions=(1.0, 1.0, 1.0, 1.0, 1.0))
+    table = CourseTable(cfg, 200, "cpu")
+    gen = torch.Generator().manual_seed(5)
+    table.generate(None, torch.randint(0, 10, (200,), generator=gen), generator=gen)
+    x = torch.rand(200, 500, generator=gen) * 14.0 - 0.5
+    y = (torch.rand(200, 500, generator=gen) - 0.5) * 1.2
+    pts = torch.stack((x, y), dim=-1)
+    assert torch.equal(terrain_height_sorted(pts, table), terrain_height(pts, table))

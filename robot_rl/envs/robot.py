@@ -181,7 +181,8 @@ class Robot:
                              self.geom_role[geom[:, 1].long().clamp_min(0)])
         valid &= role >= 0
         flat = (world.clamp(0, self.sim.num_envs - 1) * self.num_contact_roles + role.clamp_min(0))
-        out = torch.zeros(self.sim.num_envs * self.num_contact_roles, device=geom.device)
-        out.index_put_((flat,), valid.float(), accumulate=True)
+        out = torch.zeros(self.sim.num_envs * self.num_contact_roles, device=geom.device, dtype=torch.int32)
+        # amax-scatter: plain atomics (index_put_ with accumulate sorts the indices first)
+        out.scatter_reduce_(0, flat, valid.to(torch.int32), reduce="amax")
         return out.view(self.sim.num_envs, self.num_contact_roles) > 0
 

@@ -3,7 +3,13 @@
 from robot_rl.terrains.config import HeightScanConfig, TerrainConfig, TerrainType
 from robot_rl.terrains.courses import CourseTable
 from robot_rl.terrains.curriculum import TerrainCurriculum, random_levels
-from robot_rl.terrains.height_scan import HeightScanner, grid_pattern, scan_points_w, terrain_height
+from robot_rl.terrains.height_scan import (
+    HeightScanner,
+    grid_pattern,
+    scan_points_w,
+    terrain_height,
+    terrain_height_sorted,
+)
 from robot_rl.terrains.scene import (
     FLOOR_NAME,
     TERRAIN_MODEL_FIELDS,
@@ -31,5 +37,6 @@ __all__ = [
     "stone_body_name",
     "terrain_batch_sizes",
     "terrain_height",
+    "terrain_height_sorted",
     "tile_model_fields",
 ]

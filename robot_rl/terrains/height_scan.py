@@ -55,6 +55,24 @@ def terrain_height(
     return hit.clamp_min(floor_z)
 
 
+def terrain_height_sorted(points_w: torch.Tensor, table: CourseTable, floor_z: float = 0.0) -> torch.Tensor:
+    """[N, P] terrain height under ``points_w`` [N, P, 2 or 3], for courses whose boxes follow each
+    other along x without overlapping (every generated course: platform, stones, platform).
+
+    Same result as :func:`terrain_height`, at O(P log K) per world instead of O(P K): a binary
+    search over the boxes' back edges finds the one box that can contain each point's x, then one
+    containment test. This is the per-step path; ``terrain_height`` stays the general reference.
+    """
+    center, half = table.box_center_w, table.box_half_size
+    back = (center[..., 0] - half[..., 0]).contiguous()  # [N, K], increasing along k
+    x = points_w[..., 0].contiguous()
+    k = (torch.searchsorted(back, x, right=True) - 1).clamp_min(0)  # [N, P]
+    cx, cy, cz = (torch.gather(center[..., i], 1, k) for i in range(3))
+    hx, hy, hz = (torch.gather(half[..., i], 1, k) for i in range(3))
+    inside = ((x - cx).abs() <= hx) & ((points_w[..., 1] - cy).abs() <= hy)
+    return torch.where(inside, cz + hz, floor_z).clamp_min(floor_z)
+
+
 class HeightScanner:
     """Height scan observation: ``clip(sensor z - hit z + offset, -clip, clip)`` on a grid.
 
@@ -79,6 +97,8 @@ class HeightScanner:
         self, pos_w: torch.Tensor, yaw: torch.Tensor, table: CourseTable, env_ids: torch.Tensor | None = None
     ) -> torch.Tensor:
         """[N, P] terrain height under the scan points [m]."""
+        if env_ids is None:
+            return terrain_height_sorted(self.points_w(pos_w, yaw), table, self.cfg.floor_z)
         return terrain_height(self.points_w(pos_w, yaw), table, env_ids, self.cfg.floor_z)
 
     def __call__(

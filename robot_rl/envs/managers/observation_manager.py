@@ -42,15 +42,26 @@ class ObservationManager:
         self.env = env
         self.groups = {g: [(Term("obs", name, tc, env), tc) for name, tc in gc.terms.items()]
                        for g, gc in cfg.items()}
+        # Function terms with equal (func, params) appear in several groups (proprioception and the
+        # height scan are in policy, teacher and critic): compute each once per step.
+        self._memo_keys = {id(term): (tc.func, repr(sorted(tc.params.items()))) if term.stateless else None
+                           for terms in self.groups.values() for term, tc in terms}
         self._dims: dict[str, int] | None = None
 
     def compute(self) -> dict[str, torch.Tensor]:
         out = {}
+        memo: dict[tuple, torch.Tensor] = {}
         for group, terms in self.groups.items():
             noisy = self.cfg[group].enable_noise
             parts = []
             for term, tc in terms:
-                x = term().reshape(self.env.num_envs, -1).float()
+                key = self._memo_keys[id(term)]
+                if key is not None and key in memo:
+                    x = memo[key]
+                else:
+                    x = term().reshape(self.env.num_envs, -1).float()
+                    if key is not None:
+                        memo[key] = x
                 if tc.scale != 1.0:
                     x = x * tc.scale
                 if noisy and tc.noise > 0.0:

@@ -67,6 +67,8 @@ class Term:
         self.name = name
         self.cfg = cfg
         target = resolve_term(kind, cfg.func)
+        self.stateless = not inspect.isclass(target)
+        """True for plain functions: same inputs, same output within a step (safe to share)."""
         if inspect.isclass(target):
             self._callable = target(env, **cfg.params)
             self._params: dict[str, Any] = {}

@@ -13,7 +13,7 @@ from robot_rl.terrains import (
     StoneWriter,
     TerrainConfig,
     TerrainCurriculum,
-    terrain_height,
+    terrain_height_sorted,
 )
 from robot_rl.terrains.curriculum import random_levels
 
@@ -83,4 +83,4 @@ class TerrainManager:
 
     def scanner_height_at(self, points_w: torch.Tensor) -> torch.Tensor:
         """Terrain height [m] under arbitrary points ``[num_envs, P, 2 or 3]`` -> ``[num_envs, P]``."""
-        return terrain_height(points_w, self.table, floor_z=self.cfg.height_scan.floor_z)
+        return terrain_height_sorted(points_w, self.table, floor_z=self.cfg.height_scan.floor_z)
