@@ -102,3 +102,19 @@ def test_push_event_changes_only_due_worlds(env):
     assert torch.equal(after[[0, 2, 3]], before[[0, 2, 3]])
     assert not torch.equal(after[1], before[1])
     assert (after[1, 0] - before[1, 0]).abs() <= 0.5 and (after[1, 1] - before[1, 1]).abs() <= 0.2
+
+
+def test_contact_flags_see_soles_on_the_platform_and_a_torso_on_the_floor(env):
+    env.reset()
+    for _ in range(3):
+        env.step(torch.zeros(4, env.num_actions))
+    flags = env.robot.contact_flags()
+    assert flags[:, :2].all() and not flags[:, 2].any()
+    # world 3: lay the robot on its back on the start platform -> torso contact terminates it
+    top = env.terrain.table.spawn_pos_w[3, 2]
+    env.sim.data.qpos[3, 2] = top + 0.08
+    env.sim.data.qpos[3, 3:7] = torch.tensor([0.7071, 0.0, -0.7071, 0.0])
+    env.sim.forward_kinematics()
+    obs, rew, done, extras = env.step(torch.zeros(4, env.num_actions))
+    assert bool(done[3])
+    assert extras["log"]["Episode_Termination/torso_contact"] > 0

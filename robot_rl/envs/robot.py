@@ -15,6 +15,8 @@ from robot_rl.sim import Simulation, name_to_ids
 from robot_rl.utils.math import quat_rotate_inverse
 
 _GRAVITY_W = (0.0, 0.0, -1.0)
+_SCRATCH_BINS = 4096
+"""Scratch bins that absorb the contact slots holding no robot-terrain contact."""
 
 
 class Robot:
@@ -57,6 +59,11 @@ class Robot:
         self.geom_role = role.to(dev)
         self.num_contact_roles = 4
         self._cache: dict[str, object] = {}
+
+    def _slot_ids(self, n: int, device) -> torch.Tensor:
+        if "slot_ids" not in self.__dict__ or self.slot_ids.numel() != n:
+            self.slot_ids = torch.arange(n, device=device)
+        return self.slot_ids
 
     def invalidate(self) -> None:
         """Forget per-step cached quantities; the env calls this whenever the simulation state changes."""
@@ -171,18 +178,27 @@ class Robot:
         return self._cached("contact_flags", lambda: self._contact_flags(0.0))
 
     def _contact_flags(self, max_dist: float) -> torch.Tensor:
-        """Scans the whole contact buffer with a validity mask, so no host sync is needed."""
+        """Scan the whole contact buffer (``naconmax`` slots) with a validity mask: no host sync.
+
+        Slots that hold no robot-terrain contact (most of the buffer: unused slots, terrain pairs)
+        are sent to a spread of scratch bins rather than to world 0's bin: funnelling ~all slots
+        into one address serialises the scatter. (The first H100 benchmark spent 12-13 ms in each
+        of the two graph sections that call this, linear in the number of worlds, while they share
+        no other heavy term; the earlier version used ``index_put_`` with accumulate, which sorts
+        the indices and sums duplicates per index. Not yet re-measured on the GPU.)
+        """
         c = self.sim.contact
         geom, world, dist = c.geom, c.worldid.long(), c.dist
-        nacon = self.sim.data.nacon
         n = geom.shape[0]
-        valid = (torch.arange(n, device=geom.device) < nacon) & (dist <= max_dist)
+        slot = self._slot_ids(n, geom.device)
         role = torch.maximum(self.geom_role[geom[:, 0].long().clamp_min(0)],
                              self.geom_role[geom[:, 1].long().clamp_min(0)])
-        valid &= role >= 0
-        flat = (world.clamp(0, self.sim.num_envs - 1) * self.num_contact_roles + role.clamp_min(0))
-        out = torch.zeros(self.sim.num_envs * self.num_contact_roles, device=geom.device, dtype=torch.int32)
-        # amax-scatter: plain atomics (index_put_ with accumulate sorts the indices first)
-        out.scatter_reduce_(0, flat, valid.to(torch.int32), reduce="amax")
+        valid = (slot < self.sim.data.nacon) & (dist <= max_dist) & (role >= 0)
+        bins = self.sim.num_envs * self.num_contact_roles
+        flat = torch.where(valid, world.clamp(0, self.sim.num_envs - 1) * self.num_contact_roles + role,
+                           bins + slot % _SCRATCH_BINS)
+        out = torch.zeros(bins + _SCRATCH_BINS, device=geom.device, dtype=torch.int32)
+        out.scatter_(0, flat, valid.to(torch.int32))  # a bin only ever receives 1s: plain stores suffice
+        out = out[:bins]
         return out.view(self.sim.num_envs, self.num_contact_roles) > 0
 
