@@ -88,6 +88,10 @@ class EnvCfg:
     capture_graphs: bool = True
     """On the GPU, run the fixed-shape parts of a step as captured CUDA graphs (off: eager, for debugging)."""
 
+    compile_reference: bool = False
+    """``torch.compile`` the planner's per-step update (about 1100 small ops fused into few kernels).
+    Off by default until measured on the GPU; correctness is tested on the CPU (slow test)."""
+
 
 def build_scene(cfg: EnvCfg) -> mujoco.MjModel:
     """Compile the G1 plus the K stone boxes and the floor into one ``MjModel``."""
@@ -130,7 +134,7 @@ class ManagerBasedRLEnv:
         if cfg.reference is not None:
             from robot_rl.envs.managers.reference_manager import ReferenceManager
 
-            self.reference = ReferenceManager(cfg.reference, self)
+            self.reference = ReferenceManager(cfg.reference, self, compile_update=cfg.compile_reference)
         self.termination_manager = TerminationManager(cfg.terminations, self)
         self.reward_manager = RewardManager(cfg.rewards, self)
         self.event_manager = EventManager(cfg.events, self)

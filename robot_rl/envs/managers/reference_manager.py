@@ -28,7 +28,7 @@ from robot_rl.utils.math import quat_rotate, yaw_from_quat
 class ReferenceManager:
     """Planner state, desired and actual outputs, CLF values and holonomic errors of every env."""
 
-    def __init__(self, cfg: dict, env):
+    def __init__(self, cfg: dict, env, compile_update: bool = False):
         self.cfg = from_dict(PlannerConfig, cfg)
         self.env = env
         n, dev = env.num_envs, env.device
@@ -41,6 +41,9 @@ class ReferenceManager:
         self.V_scale = float(clf_reward_scale(P))
         self.Vdot_scale = float(clf_decrease_scale(P))
         self.tracker = CLFTracker(n, P, dt=env.step_dt, device=dev)
+        # the planner's update is ~1100 elementwise ops on [N] tensors: inductor fuses them
+        self._planner_update = torch.compile(self.planner.update, dynamic=False) if compile_update \
+            else self.planner.update
         self._arange = torch.arange(n, device=dev)
         self.upper_ids = torch.arange(12, 21, device=dev)  # waist yaw + arms, in UPPER_BODY_JOINTS order
         self.y_act = torch.zeros(n, 21, device=dev)
@@ -78,7 +81,7 @@ class ReferenceManager:
         env, robot, pl = self.env, self.env.robot, self.planner
         pos, quat, vel, angvel = self._feet()
         st, sw = pl.stance_side, 1 - pl.stance_side
-        out = pl.update(
+        out = self._planner_update(
             env.episode_time_s,
             robot.com_pos_w,
             robot.com_vel_w,
