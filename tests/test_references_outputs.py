@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from robot_rl.references._rotations import euler_zyx_from_quat, euler_zyx_rates, quat_to_matrix, wrap_to_pi
+from robot_rl.utils.math import euler_zyx_from_quat, euler_zyx_rates, quat_to_matrix, wrap_to_pi
 from robot_rl.references.clf import CLFTracker, clf_value, planc_clf_matrix
 from robot_rl.references.outputs import NUM_OUTPUTS, OUTPUT_NAMES, actual_outputs, output_error
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import torch
 
-from robot_rl.references._rotations import (
+from robot_rl.utils.math import (
     euler_zyx_from_quat,
     euler_zyx_rates,
     rotate_into_yaw_frame,

@@ -69,7 +69,7 @@ from dataclasses import dataclass
 
 import torch
 
-from robot_rl.references._rotations import euler_zyx_from_quat, rotate_into_yaw_frame, wrap_to_pi
+from robot_rl.utils.math import euler_zyx_from_quat, rotate_into_yaw_frame, wrap_to_pi
 from robot_rl.references.curves import bezier, bezier_derivative, cubic
 from robot_rl.references.lip import (
     impact_momentum,

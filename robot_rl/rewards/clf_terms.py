@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import torch
 
-from robot_rl.references._rotations import euler_zyx_from_quat, wrap_to_pi
+from robot_rl.utils.math import euler_zyx_from_quat, wrap_to_pi
 
 __all__ = [
     "lambda_max",

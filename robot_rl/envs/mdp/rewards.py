@@ -10,7 +10,7 @@ import torch
 
 from robot_rl.envs.managers.terms import register_term
 from robot_rl.envs.mdp._select import constant, joint_indices
-from robot_rl.utils.math import yaw_rotate_inverse, yaw_from_quat
+from robot_rl.utils.math import rotate_into_yaw_frame, yaw_from_quat
 
 
 def _sq(x: torch.Tensor) -> torch.Tensor:
@@ -20,7 +20,7 @@ def _sq(x: torch.Tensor) -> torch.Tensor:
 @register_term("reward")
 def track_lin_vel_xy_exp(env, std: float = 0.5) -> torch.Tensor:
     """exp(-||cmd_xy - v_xy||^2 / std^2), velocity in the yaw-aligned frame."""
-    v = yaw_rotate_inverse(yaw_from_quat(env.robot.root_quat_w), env.robot.root_lin_vel_w)
+    v = rotate_into_yaw_frame(env.robot.root_lin_vel_w, yaw_from_quat(env.robot.root_quat_w))
     return torch.exp(-_sq(env.command_manager.command[:, :2] - v[:, :2]) / std**2)
 
 
