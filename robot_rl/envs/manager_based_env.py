@@ -34,7 +34,6 @@ from robot_rl.envs.managers.termination_manager import TerminationManager, Termi
 from robot_rl.envs.robot import Robot
 from robot_rl.sim import SimConfig, Simulation
 from robot_rl.terrains import TerrainConfig, add_stones_to_spec
-from robot_rl.utils.math import quat_from_euler_xyz
 
 log = logging.getLogger(__name__)
 
@@ -122,7 +121,8 @@ class ManagerBasedRLEnv:
         self.reset_buf = torch.ones(n, dtype=torch.bool, device=dev)
         self.common_step_counter = 0
         self.extras: dict = {}
-        # episode counters are cumulative tensors (no host sync to read them)
+        self._spawn_offset = torch.tensor((0.0, 0.0, cfg.robot.pelvis_height), device=dev)
+        # cumulative counters kept as tensors, so reading them needs no host sync
         self._health_counts = {"overflow": torch.zeros((), device=dev),
                                "nonfinite": torch.zeros((), device=dev)}
 
@@ -141,12 +141,8 @@ class ManagerBasedRLEnv:
         self.observation_manager = ObservationManager(cfg.observations, self)
 
         self.event_manager.apply("startup")
-        all_ids = torch.arange(n, device=dev)
-        self._reset_envs(all_ids, success=None)
-        self.sim.forward_kinematics()
-        self.robot.invalidate()
-        self._post_reset(all_ids)
-        self.obs_buf = {k: v.clone() for k, v in self.observation_manager.compute().items()}
+        self.obs_buf = {k: torch.zeros(n, d, device=dev) for k, d in self.observation_manager.group_dims.items()}
+        self.reset()
         self._reward_buf = torch.zeros(n, device=dev)
         self._done_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self._time_out_buf = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -248,12 +244,13 @@ class ManagerBasedRLEnv:
         return self.obs_buf
 
     def reset(self):
-        """Reset every world (new courses at their current levels)."""
+        """Reset every world (new courses at their current levels); returns ``(obs groups, extras)``."""
         all_ids = torch.arange(self.num_envs, device=self.device)
         self._reset_envs(all_ids, success=None)
         self.sim.forward_kinematics()
         self.robot.invalidate()
         self._post_reset(all_ids)
+        self.reward_manager.reset(all_ids, self.episode_time_s)
         self._observe()
         return self.obs_buf, self.extras
 
@@ -275,10 +272,9 @@ class ManagerBasedRLEnv:
 
     def _reset_envs(self, env_ids: torch.Tensor, success: torch.Tensor | None) -> None:
         self.terrain.reset(env_ids, success)
+        # the keyframe pose (upright, default joints), pelvis above the world's spawn foothold
         qpos = self.sim.init_qpos.expand(env_ids.numel(), -1).clone()
-        qpos[:, 0:3] = self.terrain.table.spawn_pos_w[env_ids] + torch.tensor(
-            (0.0, 0.0, self.cfg.robot.pelvis_height), device=self.device)
-        qpos[:, 3:7] = quat_from_euler_xyz(*(torch.zeros(env_ids.numel(), device=self.device),) * 3)
+        qpos[:, 0:3] = self.terrain.table.spawn_pos_w[env_ids] + self._spawn_offset
         self.sim.reset(env_ids, qpos=qpos)
         self.episode_length_buf[env_ids] = 0
         self.action_manager.reset(env_ids)
@@ -290,8 +286,6 @@ class ManagerBasedRLEnv:
         if self.reference is not None:
             self.reference.reset(env_ids)
         self.termination_manager.reset(env_ids)
-        if env_ids.numel() == self.num_envs:
-            self.reward_manager.reset(env_ids, self.episode_time_s)
         self.observation_manager.reset(env_ids)
 
     def close(self) -> None:
