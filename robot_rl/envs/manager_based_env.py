@@ -48,8 +48,9 @@ class EnvCfg:
     seed: int = 42
     """Seed of torch's generators used by the env (courses, events, commands)."""
 
-    episode_length_s: float = 30.0
-    """Safety time limit [s] (a time-out, bootstrapped). Courses normally end by success or failure."""
+    episode_length_s: float = 40.0
+    """Safety time limit [s] (a time-out, bootstrapped). Courses normally end by success or failure:
+    the longest course (20 stones at 0.7 m, platforms, 1.2 m past the last stone) takes ~27 s at 0.6 m/s."""
 
     sim: SimConfig = field(default_factory=SimConfig)
     """Physics settings."""
