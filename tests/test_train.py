@@ -68,3 +68,16 @@ def test_cli_reports_config_errors_without_a_traceback():
                          capture_output=True, text=True, cwd=Path(__file__).parents[1])
     assert out.returncode == 2
     assert "Did you mean" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_shipped_yaml_configs_resolve(tmp_path):
+    """Every file in configs/ layers cleanly over its task's defaults."""
+    root = Path(__file__).parents[1] / "configs"
+    for path in sorted(root.glob("*.yaml")):
+        layers = [path] if not path.name.startswith("ablation") else [root / "teacher.yaml", path]
+        cfg = resolve_train_cfg(layers, ["device=cpu"])
+        assert cfg.agent.max_iterations >= 1
+    cfg = resolve_train_cfg([root / "teacher.yaml", root / "ablation_fixed_T.yaml"], ["device=cpu"])
+    assert cfg.env.reference["fixed_step_time"] == 0.4
+    cfg = resolve_train_cfg([root / "teacher.yaml", root / "ablation_no_momentum.yaml"], ["device=cpu"])
+    assert cfg.env.reference["zero_momentum_shaping"] is True
