@@ -4,8 +4,9 @@
 
 Builds the task twice with the same seed (graphs on, graphs off), drives both with the same
 deterministic actions, and reports the largest difference of observations, rewards and dones.
-Physics on the GPU uses atomics, so tiny differences are expected; large ones mean a captured
-section reads state that changes between replays. Exits non-zero if the check fails.
+Physics on the GPU uses atomics, so tiny differences are expected and grow as robots fall; a
+third, eager rollout measures that drift on its own, to compare the graph-vs-eager gap with.
+Exits non-zero if the first step disagrees or no graph was captured.
 """
 
 from __future__ import annotations
@@ -58,6 +59,9 @@ def main(argv=None) -> int:
     wp.config.quiet = True
     a = rollout(args.task, args.num_envs, args.steps, True, 7)
     b = rollout(args.task, args.num_envs, args.steps, False, 7)
+    # eager twice: how far GPU physics alone (atomics, no bitwise determinism) drifts in as many steps
+    c = rollout(args.task, args.num_envs, args.steps, False, 7)
+    eager_drift = max(float((x[g] - y[g]).abs().max()) for x, y in zip(b[0], c[0]) for g in x)
     obs_diff = max(float((x[g] - y[g]).abs().max()) for x, y in zip(a[0], b[0]) for g in x)
     rew_diff = max(float((x - y).abs().max()) for x, y in zip(a[1], b[1]))
     done_diff = max(int((x != y).sum()) for x, y in zip(a[2], b[2]))
@@ -65,6 +69,7 @@ def main(argv=None) -> int:
     result = {"task": args.task, "num_envs": args.num_envs, "steps": args.steps, "graphs": a[3],
               "first_step_obs_max_abs_diff": first_obs_diff, "obs_max_abs_diff": obs_diff,
               "reward_max_abs_diff": rew_diff, "done_mismatches": done_diff,
+              "eager_vs_eager_obs_max_abs_diff": eager_drift,
               "ok": bool(a[3]) and first_obs_diff < args.tol and rew_diff < 1.0}
     with open(args.out, "w") as f:
         json.dump(result, f, indent=2)
