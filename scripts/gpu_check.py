@@ -19,11 +19,13 @@ import sys
 import torch
 
 
-def rollout(task: str, num_envs: int, steps: int, graphs: bool, seed: int):
+def rollout(task: str, num_envs: int, steps: int, graphs: bool, seed: int, overrides: list[str] = ()):
     from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
     from robot_rl.envs.tasks import task_cfg_factory
 
-    cfg = task_cfg_factory(task)()
+    from robot_rl.config import apply_overrides
+
+    cfg = apply_overrides(task_cfg_factory(task)(), list(overrides))
     cfg.num_envs = num_envs
     cfg.seed = seed
     cfg.capture_graphs = graphs
@@ -52,21 +54,22 @@ def main(argv=None) -> int:
     p.add_argument("--steps", type=int, default=20)
     p.add_argument("--tol", type=float, default=1e-2)
     p.add_argument("--out", default="gpu_check.json")
+    p.add_argument("overrides", nargs="*", help="env config overrides for all rollouts, e.g. masked_resets=true")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO)
     import warp as wp
 
     wp.config.quiet = True
-    a = rollout(args.task, args.num_envs, args.steps, True, 7)
-    b = rollout(args.task, args.num_envs, args.steps, False, 7)
+    a = rollout(args.task, args.num_envs, args.steps, True, 7, args.overrides)
+    b = rollout(args.task, args.num_envs, args.steps, False, 7, args.overrides)
     # eager twice: how far GPU physics alone (atomics, no bitwise determinism) drifts in as many steps
-    c = rollout(args.task, args.num_envs, args.steps, False, 7)
+    c = rollout(args.task, args.num_envs, args.steps, False, 7, args.overrides)
     eager_drift = max(float((x[g] - y[g]).abs().max()) for x, y in zip(b[0], c[0]) for g in x)
     obs_diff = max(float((x[g] - y[g]).abs().max()) for x, y in zip(a[0], b[0]) for g in x)
     rew_diff = max(float((x - y).abs().max()) for x, y in zip(a[1], b[1]))
     done_diff = max(int((x != y).sum()) for x, y in zip(a[2], b[2]))
     first_obs_diff = max(float((a[0][0][g] - b[0][0][g]).abs().max()) for g in a[0][0])
-    result = {"task": args.task, "num_envs": args.num_envs, "steps": args.steps, "graphs": a[3],
+    result = {"task": args.task, "overrides": args.overrides, "num_envs": args.num_envs, "steps": args.steps, "graphs": a[3],
               "first_step_obs_max_abs_diff": first_obs_diff, "obs_max_abs_diff": obs_diff,
               "reward_max_abs_diff": rew_diff, "done_mismatches": done_diff,
               "eager_vs_eager_obs_max_abs_diff": eager_drift,

@@ -26,6 +26,7 @@ import torch
 from robot_rl.assets import g1
 from robot_rl.envs.managers.action_manager import ActionCfg, ActionManager
 from robot_rl.envs.managers.command_manager import CommandManager, VelocityCommandCfg
+from robot_rl.envs.managers.episode_stats import EpisodeStats
 from robot_rl.envs.managers.event_manager import EventManager, EventTermCfg
 from robot_rl.envs.managers.observation_manager import ObservationManager, ObsGroupCfg
 from robot_rl.envs.managers.reward_manager import RewardManager, RewardTermCfg
@@ -88,6 +89,14 @@ class EnvCfg:
     capture_graphs: bool = True
     """On the GPU, run the fixed-shape parts of a step as captured CUDA graphs (off: eager, for debugging)."""
 
+    masked_resets: bool = False
+    """Reset finished worlds with fixed-shape masked writes inside a captured graph (no host sync
+    per step; episode statistics are then logged every ``episode_log_every`` steps). Off: resets by
+    index, eagerly, after one ``nonzero`` per step. Off by default until measured on the GPU."""
+
+    episode_log_every: int = 24
+    """With masked resets: steps between two read-outs of the episode statistics (rsl-rl's rollout length)."""
+
     compile_reference: bool = False
     """``torch.compile`` the planner's per-step update (about 1100 small ops fused into few kernels).
     Off by default until measured on the GPU; correctness is tested on the CPU (slow test)."""
@@ -148,6 +157,12 @@ class ManagerBasedRLEnv:
         self._done_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self._time_out_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self._use_graphs = cfg.capture_graphs and dev.type == "cuda"
+        self._episode_stats = EpisodeStats(dev)
+        self._steps_since_log = 0
+        if cfg.masked_resets and self.event_manager.terms["reset"]:
+            raise ValueError("masked_resets=True cannot run 'reset' events (they take env_ids); "
+                             f"move {[t.name for t, _ in self.event_manager.terms['reset']]} to 'startup' "
+                             "or set masked_resets=False")
         self._graphs: dict[str, torch.cuda.CUDAGraph] = {}
         self._warmup: dict[str, int] = {}
         log.info("env ready: %d worlds on %s, obs groups %s, %d actions, dt %.3f s",
@@ -176,6 +191,8 @@ class ManagerBasedRLEnv:
         self.sim.step()
         self.common_step_counter += 1
         self._run("post_physics", self._post_physics)
+        if self.cfg.masked_resets:
+            return self._finish_step_masked()
 
         extras = {"time_outs": self._time_out_buf, "log": {}}
         reset_ids = self._done_buf.nonzero(as_tuple=False).squeeze(-1)  # the step's one host sync
@@ -195,6 +212,50 @@ class ManagerBasedRLEnv:
         self.extras = extras
         self.reset_buf = self._done_buf
         return self.obs_buf, self._reward_buf, self._done_buf, extras
+
+    def _finish_step_masked(self):
+        """Resets and observations as graphs, with no host sync; logs every few steps."""
+        self._run("resets", self._reset_masked)
+        self.sim.forward_kinematics()
+        self._run("observations", self._observe)
+        extras = {"time_outs": self._time_out_buf, "log": {}}
+        self._steps_since_log += 1
+        if self._steps_since_log >= self.cfg.episode_log_every:
+            self._steps_since_log = 0
+            extras["log"].update(self._episode_stats.emit())
+            extras["log"].update(self.terrain.log())
+            extras["log"]["Health/overflow_resets"] = self._health_counts["overflow"]
+            extras["log"]["Health/nonfinite_resets"] = self._health_counts["nonfinite"]
+            if self.reference is not None:
+                extras["log"].update(self.reference.log())
+        self.extras = extras
+        self.reset_buf = self._done_buf
+        return self.obs_buf, self._reward_buf, self._done_buf, extras
+
+    def _reset_masked(self) -> None:
+        """Everything ``_episode_log``, ``_reset_envs`` and ``_post_reset`` do, for the worlds in
+        ``_done_buf``, with fixed shapes (graph-capturable). Kinematics are refreshed afterwards."""
+        mask = self._done_buf
+        robot, table = self.robot, self.terrain.table
+        success = robot.foot_pos_w[:, :, 0].min(dim=-1).values >= table.goal_x
+        values = self.reward_manager.episode_rates(self.episode_time_s)
+        values.update(self.termination_manager.flags())
+        values["Episode/success_rate"] = success
+        values["Episode/length_s"] = self.episode_time_s
+        values["Episode/distance_m"] = robot.root_pos_w[:, 0] - table.spawn_pos_w[:, 0]
+        self._episode_stats.add(mask, values)
+        self.reward_manager.clear_masked(mask)
+        self.terrain.reset_masked(mask, success)
+        qpos = self.sim.init_qpos.expand(self.num_envs, -1).clone()
+        qpos[:, 0:3] = table.spawn_pos_w + self._spawn_offset
+        self.sim.reset_masked(mask, qpos)
+        self.episode_length_buf.masked_fill_(mask, 0)
+        self.action_manager.reset(mask)
+        self.command_manager.reset(mask)
+        if self.reference is not None:
+            self.reference.reset_masked(mask)
+        self.termination_manager.reset(mask)
+        self.observation_manager.reset(mask)
 
     def _post_physics(self) -> None:
         """Everything between physics and resets; fixed shapes, no host sync (graph-capturable)."""

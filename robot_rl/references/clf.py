@@ -134,7 +134,11 @@ class CLFTracker:
         self.Vdot = torch.zeros(num_envs, device=dev, dtype=dtype)
 
     def reset(self, env_ids: torch.Tensor | slice | None = None) -> None:
-        """Forget the history of ``env_ids`` (all envs when None)."""
+        """Forget the history of ``env_ids`` (all envs when None; a [N] bool mask is sync-free)."""
+        if isinstance(env_ids, torch.Tensor) and env_ids.dtype == torch.bool:
+            self._count.masked_fill_(env_ids, 0)
+            self._v_prev.masked_fill_(env_ids[:, None], 0.0)
+            return
         ids = slice(None) if env_ids is None else env_ids
         self._count[ids] = 0
         self._v_prev[ids] = 0.0

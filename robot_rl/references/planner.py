@@ -376,6 +376,27 @@ class SteppingPlanner:
         self.z_lip[ids] = self.cfg.z0
         self.foot_switch[ids] = False
 
+    def reset_masked(self, mask: torch.Tensor, footholds_w: torch.Tensor, standing: torch.Tensor) -> None:
+        """:meth:`reset` for the envs where ``mask`` [N] is True, with fixed shapes and no host sync.
+
+        ``footholds_w`` [N, M, 3] and ``standing`` [N] are given for every env; only masked rows are
+        used. Same end state as ``reset(mask.nonzero(), footholds_w[mask], standing=standing[mask])``
+        (tested), but capturable in a CUDA graph.
+        """
+        m2 = mask[:, None, None]
+        self.footholds_w.copy_(torch.where(m2, footholds_w.to(self.dtype), self.footholds_w))
+        self.standing.copy_(torch.where(mask, standing, self.standing))
+        self._needs_init.logical_or_(mask)
+        self.stance_side.masked_fill_(mask, 0)
+        self.stance_index.masked_fill_(mask, 0)
+        self.t_step_start.masked_fill_(mask, 0.0)
+        self.T_s.masked_fill_(mask, self.cfg.T_init)
+        for buf in (self.x_start, self.v_start, self.z_start_w, self.z_target_w, self.lat_y0, self.lat_v0,
+                    self.lat_target, self.yaw_rate, self.energy_plus, self.u_des, self.phase):
+            buf.masked_fill_(mask, 0.0)
+        self.z_lip.masked_fill_(mask, self.cfg.z0)
+        self.foot_switch.masked_fill_(mask, False)
+
     # ----------------------------------------------------------------- update
     def _foothold(self, idx: torch.Tensor) -> torch.Tensor:
         return self.footholds_w[self._arange, idx]

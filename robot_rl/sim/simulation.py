@@ -241,6 +241,27 @@ class Simulation:
         d.ctrl[env_ids] = self.init_ctrl
         d.overflow[env_ids] = 0
 
+    def reset_masked(self, mask: torch.Tensor, qpos: torch.Tensor) -> None:
+        """Reset the worlds where ``mask`` [num_envs] is True to ``qpos`` [num_envs, nq] (rows used
+        only where masked), at rest, with torch writes only: fixed shapes, no host sync, so it can
+        run inside a captured CUDA graph.
+
+        Clears the state MuJoCo carries from one step to the next (velocities, controls, actuator
+        activations, solver warm start, applied forces, time, overflow bits); everything else is
+        recomputed by the next step. Mocap poses (the stones) are kept. Call ``forward_kinematics()``
+        before reading positions derived from the new ``qpos``.
+        """
+        d, m1 = self.data, mask[:, None]
+        d.qpos.copy_(torch.where(m1, qpos, d.qpos))
+        d.ctrl.copy_(torch.where(m1, self.init_ctrl, d.ctrl))
+        for name in ("qvel", "qacc_warmstart", "qfrc_applied", "act"):
+            buf = getattr(d, name)
+            if buf.numel():
+                buf.masked_fill_(m1, 0.0)
+        d.xfrc_applied.masked_fill_(mask[:, None, None], 0.0)
+        d.time.masked_fill_(mask, 0.0)
+        d.overflow.masked_fill_(mask, 0)
+
     def check_health(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Find broken worlds after a step.
 

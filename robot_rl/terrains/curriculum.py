@@ -31,6 +31,16 @@ class TerrainCurriculum:
         self.levels[env_ids] = levels
         return levels
 
+    def update_masked(self, mask: torch.Tensor, success: torch.Tensor) -> torch.Tensor:
+        """:meth:`update` for the worlds where ``mask`` [N] is True (fixed shapes, no host sync);
+        returns the levels of all worlds [N]."""
+        streak = torch.where(success, self.streak + 1, 0)
+        promote = streak >= self.cfg.promote_after
+        levels = torch.where(promote, self.levels + 1, self.levels).clamp_max(self.cfg.max_level)
+        self.streak.copy_(torch.where(mask, torch.where(promote, 0, streak), self.streak))
+        self.levels.copy_(torch.where(mask, levels, self.levels))
+        return self.levels
+
     def level_histogram(self) -> torch.Tensor:
         """[num_levels] fraction of worlds at each level."""
         counts = torch.bincount(self.levels, minlength=self.cfg.num_levels)

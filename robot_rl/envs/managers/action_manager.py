@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import torch
 
+from robot_rl.envs.managers.terms import fill_rows
+
 
 @dataclass
 class ActionCfg:
@@ -42,5 +44,6 @@ class ActionManager:
         self.env.sim.data.ctrl.copy_(self.default_targets + self.cfg.scale * a)
 
     def reset(self, env_ids: torch.Tensor) -> None:
-        self.action[env_ids] = 0.0
-        self.prev_action[env_ids] = 0.0
+        """Zero the actions of ``env_ids`` (long ids or a bool mask)."""
+        fill_rows(self.action, env_ids, 0.0)
+        fill_rows(self.prev_action, env_ids, 0.0)

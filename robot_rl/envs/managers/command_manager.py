@@ -44,6 +44,13 @@ class CommandManager:
         return torch.where(standing[:, None], torch.zeros_like(cmd), cmd), standing
 
     def reset(self, env_ids: torch.Tensor) -> None:
+        """New commands for ``env_ids``: long ids, or a [N] bool mask (fixed shapes, no host sync)."""
+        if env_ids.dtype == torch.bool:
+            cmd, standing = self._draw(self.env.num_envs)
+            self.command.copy_(torch.where(env_ids[:, None], cmd, self.command))
+            self.standing.copy_(torch.where(env_ids, standing, self.standing))
+            self._time_left.masked_fill_(env_ids, self.cfg.resample_s)
+            return
         cmd, standing = self._draw(env_ids.numel())
         self.command[env_ids] = cmd
         self.standing[env_ids] = standing

@@ -77,6 +77,11 @@ class ReferenceManager:
         self.planner.reset(env_ids, self.env.terrain.table.footholds_w[env_ids], standing=standing)
         self.tracker.reset(env_ids)
 
+    def reset_masked(self, mask: torch.Tensor) -> None:
+        """:meth:`reset` for the envs where ``mask`` [N] is True (fixed shapes, no host sync)."""
+        self.planner.reset_masked(mask, self.env.terrain.table.footholds_w, self.env.command_manager.standing)
+        self.tracker.reset(mask)
+
     def update(self) -> None:
         env, robot, pl = self.env, self.env.robot, self.planner
         pos, quat, vel, angvel = self._feet()

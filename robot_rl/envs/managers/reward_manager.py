@@ -37,6 +37,18 @@ class RewardManager:
             self.reward += value
         return self.reward
 
+    def episode_rates(self, episode_length_s: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Per-term episode sums per second of every world, ``[N]`` each (for masked logging)."""
+        dur = episode_length_s.clamp_min(1e-6)
+        return {f"Episode_Reward/{name}": sums / dur for name, sums in self.episode_sums.items()}
+
+    def clear_masked(self, mask: torch.Tensor) -> None:
+        """Zero the episode sums where ``mask`` [N] is True and reset class terms (no host sync)."""
+        for sums in self.episode_sums.values():
+            sums.masked_fill_(mask, 0.0)
+        for term, _ in self.terms:
+            term.reset(mask)
+
     def reset(self, env_ids: torch.Tensor, episode_length_s: torch.Tensor) -> dict[str, torch.Tensor]:
         """Episode means per second of the finished episodes (``Episode_Reward/<term>``), then clear."""
         log = {}

@@ -43,6 +43,10 @@ class TerminationManager:
             return {}
         return {f"Episode_Termination/{name}": v[env_ids].float().mean() for name, v in self.values.items()}
 
+    def flags(self) -> dict[str, torch.Tensor]:
+        """Which term fired this step, ``[N]`` bool each (for masked logging)."""
+        return {f"Episode_Termination/{name}": v for name, v in self.values.items()}
+
     def reset(self, env_ids: torch.Tensor) -> None:
         for term, _ in self.terms:
             term.reset(env_ids)

@@ -95,3 +95,17 @@ def _check_params(func: Callable, params: dict[str, Any], kind: str, name: str) 
     if unknown and not has_var_kw:
         raise ValueError(f"{kind} term '{name}' ({func.__name__}) got unknown params {unknown}; "
                          f"it accepts {accepted}")
+
+
+def fill_rows(buf, env_ids, value) -> None:
+    """Set the rows ``env_ids`` of ``buf`` [N, ...] to ``value``.
+
+    ``env_ids`` is a ``[k]`` long tensor (eager resets) or a ``[N]`` bool mask (masked resets,
+    which must stay free of host syncs: boolean indexing would call ``nonzero``).
+    """
+    import torch
+
+    if isinstance(env_ids, torch.Tensor) and env_ids.dtype == torch.bool:
+        buf.masked_fill_(env_ids.view(-1, *([1] * (buf.dim() - 1))), value)
+    else:
+        buf[env_ids] = value

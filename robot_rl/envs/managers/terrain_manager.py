@@ -18,6 +18,11 @@ from robot_rl.terrains import (
 from robot_rl.terrains.curriculum import random_levels
 
 
+_TABLE_FIELDS = ("box_center_w", "box_half_size", "footholds_w", "spawn_pos_w", "goal_x", "terrain_type",
+                 "level", "difficulty")
+"""Per-world tensors of a ``CourseTable`` (all [N, ...])."""
+
+
 @dataclass
 class LevelCfg:
     """How each world's difficulty level is chosen when its course is regenerated."""
@@ -46,6 +51,7 @@ class TerrainManager:
         self.curriculum = TerrainCurriculum(cfg, n, dev)
         self.writer = StoneWriter(env.sim.mj_model, env.sim.wp_model, env.sim.wp_data, cfg)
         self.scanner = HeightScanner(cfg.height_scan, dev)
+        self._scratch = CourseTable(cfg, n, dev)  # masked resets draw every world here, then merge
         self.generator = torch.Generator(device=dev)
         self.generator.manual_seed(env.seed + 17)
 
@@ -62,9 +68,31 @@ class TerrainManager:
     def reset(self, env_ids: torch.Tensor, success: torch.Tensor | None = None) -> None:
         """New courses for ``env_ids`` [k]; ``success`` [k] bool of the episodes that just ended."""
         levels = self.levels_for(env_ids, success)
-        difficulty = self.level_cfg.fixed_difficulty if self.level_cfg.mode == "fixed" else None
-        self.table.generate(env_ids, levels, generator=self.generator, difficulty=difficulty)
+        self.table.generate(env_ids, levels, generator=self.generator, difficulty=self._fixed_difficulty())
         self.writer.write(self.table, env_ids)
+
+    def _fixed_difficulty(self) -> float | None:
+        return self.level_cfg.fixed_difficulty if self.level_cfg.mode == "fixed" else None
+
+    def reset_masked(self, mask: torch.Tensor, success: torch.Tensor) -> None:
+        """New courses for the worlds where ``mask`` [N] is True; fixed shapes and no host sync.
+
+        Courses are drawn for every world into a scratch table and merged where masked, then all
+        worlds' boxes are written (unchanged worlds rewrite their own values). Draws use torch's
+        default generator, the one a CUDA graph replays safely.
+        """
+        mode, n = self.level_cfg.mode, self.env.num_envs
+        if mode == "curriculum":
+            levels = self.curriculum.update_masked(mask, success)
+        elif mode == "random":
+            levels = random_levels(self.cfg, n, None, self.env.device)
+        else:
+            levels = torch.full((n,), self.level_cfg.fixed_level, device=self.env.device, dtype=torch.long)
+        self._scratch.generate(None, levels, difficulty=self._fixed_difficulty())
+        for name in _TABLE_FIELDS:
+            new, cur = getattr(self._scratch, name), getattr(self.table, name)
+            cur.copy_(torch.where(mask.view(-1, *([1] * (cur.dim() - 1))), new, cur))
+        self.writer.write(self.table)
 
     def height_scan(self, pos_w: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
         """Height scan observation ``[num_envs, 121]`` (sensor z - hit z - 0.5, clipped)."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from robot_rl.envs.managers.terms import register_term
+from robot_rl.envs.managers.terms import fill_rows, register_term
 
 
 @register_term("termination")
@@ -54,4 +54,4 @@ class stalled:
         return self.slow_time >= self.duration_s
 
     def reset(self, env_ids: torch.Tensor) -> None:
-        self.slow_time[env_ids] = 0.0
+        fill_rows(self.slow_time, env_ids, 0.0)
