@@ -113,8 +113,10 @@ class CourseTable:
         flat_ground = types == TerrainType.FLAT_GROUND
         if difficulty is None:
             d_drawn = (levels.to(torch.float32) + u_level) / cfg.num_levels
-        else:
-            d_drawn = torch.as_tensor(difficulty, **f).expand(n)
+        elif isinstance(difficulty, torch.Tensor):
+            d_drawn = difficulty.to(**f).expand(n)
+        else:  # a fill, not a host-to-device copy: generate() may run inside a captured graph
+            d_drawn = torch.full((n,), float(difficulty), **f)
         d = torch.where(flat_ground, 0.0, d_drawn)
         dc = d[:, None]
 
