@@ -34,6 +34,18 @@ def _sync(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
+def _rss_gb() -> float:
+    """Resident memory of this process [GB] (Linux /proc; 0 where unavailable)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1e6
+    except OSError:
+        pass
+    return 0.0
+
+
 def _timeit(fn, n: int, repeats: int, device: torch.device) -> float:
     """Median seconds per call of ``fn`` over ``repeats`` blocks of ``n`` calls."""
     times = []
@@ -122,7 +134,12 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
         "nonfinite_resets": nonfinite,
     }
     if dev.type == "cuda":
-        out["gpu_peak_mem_gb"] = torch.cuda.max_memory_allocated(dev) / 1e9
+        out["gpu_peak_mem_gb"] = torch.cuda.max_memory_allocated(dev) / 1e9  # torch's allocator only
+        free, total = torch.cuda.mem_get_info(dev)
+        out["gpu_used_gb"] = (total - free) / 1e9  # everything on the card, warp's arrays included
+        out["gpu_used_gb_per_1k_envs"] = out["gpu_used_gb"] / (num_envs / 1000)
+    out["host_rss_gb"] = _rss_gb()
+    out["host_rss_gb_per_1k_envs"] = out["host_rss_gb"] / (num_envs / 1000)
     env.close()
     del runner, env
     if dev.type == "cuda":

@@ -59,11 +59,13 @@ class Robot:
         self.geom_role = role.to(dev)
         self.num_contact_roles = 4
         self._cache: dict[str, object] = {}
+        self._contact_slots: torch.Tensor | None = None
 
     def _slot_ids(self, n: int, device) -> torch.Tensor:
-        if "slot_ids" not in self.__dict__ or self.slot_ids.numel() != n:
-            self.slot_ids = torch.arange(n, device=device)
-        return self.slot_ids
+        """``arange(n)`` over the contact buffer, built once (the buffer never changes size)."""
+        if self._contact_slots is None or self._contact_slots.numel() != n:
+            self._contact_slots = torch.arange(n, device=device)
+        return self._contact_slots
 
     def invalidate(self) -> None:
         """Forget per-step cached quantities; the env calls this whenever the simulation state changes."""

@@ -51,6 +51,7 @@ class TerrainManager:
         self.curriculum = TerrainCurriculum(cfg, n, dev)
         self.writer = StoneWriter(env.sim.mj_model, env.sim.wp_model, env.sim.wp_data, cfg)
         self.scanner = HeightScanner(cfg.height_scan, dev)
+        self._level_ids = torch.arange(cfg.num_levels, device=dev)
         self._scratch = CourseTable(cfg, n, dev)  # masked resets draw every world here, then merge
         self.generator = torch.Generator(device=dev)
         self.generator.manual_seed(env.seed + 17)
@@ -98,11 +99,13 @@ class TerrainManager:
         """Height scan observation ``[num_envs, 121]`` (sensor z - hit z - 0.5, clipped)."""
         return self.scanner(pos_w, yaw, self.table)
 
-    def log(self) -> dict[str, torch.Tensor | float]:
-        out = {}
+    def log(self) -> dict[str, torch.Tensor]:
+        """Mean and max level of the current courses and the fraction of worlds at each level
+        (one-hot sums, not ``bincount``: no host sync, graph-capturable)."""
         levels = self.levels_now()
-        out["Terrain/level_mean"] = levels.float().mean()
-        out["Terrain/level_max"] = levels.max().float()
+        frac = (levels[:, None] == self._level_ids).float().mean(dim=0)
+        out = {"Terrain/level_mean": levels.float().mean(), "Terrain/level_max": levels.max().float()}
+        out.update({f"Terrain/level_frac_{i}": frac[i] for i in range(self.cfg.num_levels)})
         return out
 
     def levels_now(self) -> torch.Tensor:
