@@ -118,3 +118,11 @@ def test_contact_flags_see_soles_on_the_platform_and_a_torso_on_the_floor(env):
     obs, rew, done, extras = env.step(torch.zeros(4, env.num_actions))
     assert bool(done[3])
     assert extras["log"]["Episode_Termination/torso_contact"] > 0
+
+
+def test_terrain_log_has_a_level_distribution(env):
+    log = env.terrain.log()
+    fracs = [float(log[f"Terrain/level_frac_{i}"]) for i in range(env.cfg.terrain.num_levels)]
+    assert sum(fracs) == pytest.approx(1.0)
+    levels = env.terrain.levels_now()
+    assert fracs[int(levels[0])] >= 1 / env.num_envs
