@@ -83,6 +83,12 @@ class SimConfig:
     )
     """Model fields given a per-world leading dimension, so events and terrain can vary them."""
 
+    def __post_init__(self) -> None:
+        if self.cone not in ("pyramidal", "elliptic"):
+            raise ValueError(f"SimConfig.cone must be 'pyramidal' or 'elliptic', got {self.cone!r}")
+        if self.decimation < 1 or self.timestep <= 0:
+            raise ValueError(f"SimConfig needs decimation >= 1 and timestep > 0, got {self.decimation}, {self.timestep}")
+
 
 def resolve_device(requested: str | None = None) -> str:
     """'cuda:0' when a GPU is usable by both torch and warp, else 'cpu'; an explicit request wins."""
@@ -96,10 +102,9 @@ def resolve_device(requested: str | None = None) -> str:
 class _Views:
     """Attribute access to torch views of a warp struct's arrays, created lazily and cached."""
 
-    def __init__(self, source, skip: Sequence[str] = ()):
+    def __init__(self, source):
         self._source = source
         self._cache: dict[str, torch.Tensor] = {}
-        self._skip = set(skip)
 
     def __getattr__(self, name: str) -> torch.Tensor:
         if name.startswith("_"):
