@@ -52,6 +52,8 @@ def test_unknown_key_and_wrong_type_name_the_valid_keys(tmp_path):
         resolve_train_cfg([], ["env.num_env=4"])
     with pytest.raises(ConfigError, match="agent.max_iterations"):
         resolve_train_cfg([], ["agent.max_iterations=lots"])
+    with pytest.raises(ConfigError, match="fixed_step_time"):
+        resolve_train_cfg([], ["task=G1-Stones-Teacher", "env.reference.fixed_step_tme=0.4"])
     with pytest.raises(ConfigError, match="unknown task"):
         resolve_train_cfg([], ["task=G1-Nope"])
 
@@ -78,6 +80,6 @@ def test_shipped_yaml_configs_resolve(tmp_path):
         cfg = resolve_train_cfg(layers, ["device=cpu"])
         assert cfg.agent.max_iterations >= 1
     cfg = resolve_train_cfg([root / "teacher.yaml", root / "ablation_fixed_T.yaml"], ["device=cpu"])
-    assert cfg.env.reference["fixed_step_time"] == 0.4
+    assert cfg.env.reference.fixed_step_time == 0.4
     cfg = resolve_train_cfg([root / "teacher.yaml", root / "ablation_no_momentum.yaml"], ["device=cpu"])
-    assert cfg.env.reference["zero_momentum_shaping"] is True
+    assert cfg.env.reference.zero_momentum_shaping is True

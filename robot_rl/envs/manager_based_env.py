@@ -33,6 +33,7 @@ from robot_rl.envs.managers.reward_manager import RewardManager, RewardTermCfg
 from robot_rl.envs.managers.terrain_manager import LevelCfg, TerrainManager
 from robot_rl.envs.managers.termination_manager import TerminationManager, TerminationTermCfg
 from robot_rl.envs.robot import Robot
+from robot_rl.references.planner import PlannerConfig
 from robot_rl.sim import SimConfig, Simulation
 from robot_rl.terrains import TerrainConfig, add_stones_to_spec
 
@@ -71,8 +72,8 @@ class EnvCfg:
     commands: VelocityCommandCfg = field(default_factory=VelocityCommandCfg)
     """Velocity command ranges."""
 
-    reference: dict | None = None
-    """Stepping-planner settings (``PlannerConfig`` fields); None runs without the planner."""
+    reference: PlannerConfig | None = None
+    """Stepping-planner settings; None runs without the planner (and without CLF rewards)."""
 
     observations: dict[str, ObsGroupCfg] = field(default_factory=dict)
     """Observation groups by name (e.g. 'policy', 'teacher', 'critic')."""

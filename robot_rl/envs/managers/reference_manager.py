@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import torch
 
-from robot_rl.config import from_dict
 from robot_rl.references.clf import CLFTracker, planc_clf_matrix
 from robot_rl.references.outputs import actual_outputs, output_error
 from robot_rl.references.planner import PlannerConfig, SteppingPlanner
@@ -28,8 +27,8 @@ from robot_rl.utils.math import quat_rotate, yaw_from_quat
 class ReferenceManager:
     """Planner state, desired and actual outputs, CLF values and holonomic errors of every env."""
 
-    def __init__(self, cfg: dict, env, compile_update: bool = False):
-        self.cfg = from_dict(PlannerConfig, cfg)
+    def __init__(self, cfg: PlannerConfig, env, compile_update: bool = False):
+        self.cfg = cfg
         self.env = env
         n, dev = env.num_envs, env.device
         gen = torch.Generator(device=dev)

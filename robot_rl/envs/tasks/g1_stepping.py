@@ -12,8 +12,6 @@ Observation groups (dims with the default terrain):
 
 from __future__ import annotations
 
-import dataclasses
-
 from robot_rl.envs.manager_based_env import EnvCfg
 from robot_rl.envs.managers.observation_manager import ObsGroupCfg, ObsTermCfg
 from robot_rl.envs.managers.reward_manager import RewardTermCfg
@@ -61,7 +59,7 @@ def clf_rewards() -> dict[str, RewardTermCfg]:
 
 def _stepping_base() -> EnvCfg:
     cfg = EnvCfg()
-    cfg.reference = dataclasses.asdict(PlannerConfig())
+    cfg.reference = PlannerConfig()
     cfg.commands.lin_vel_x = (0.6, 0.6)
     cfg.commands.standing_fraction = 0.02
     cfg.observations = {"policy": student_observations(), "teacher": teacher_observations(),
