@@ -8,6 +8,9 @@ Observation groups (dims with the default terrain):
     policy   (193) student: proprioception (72) + height scan (121); noise only in the finetune
     teacher  (201) proprioception + sin/cos of the phase + two stone deltas + height scan
     critic   (296) teacher + base linear velocity + foot contacts + foot velocities + y, y_des, ydot, ydot_des
+
+The numbers page gives 201 / 193 / 306; the critic here has 10 values fewer because the stones
+enter it once (the teacher's two stone deltas), not again as absolute positions.
 """
 
 from __future__ import annotations

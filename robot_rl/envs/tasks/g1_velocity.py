@@ -22,6 +22,7 @@ def proprioception_terms() -> dict[str, ObsTermCfg]:
     return {
         "base_ang_vel": ObsTermCfg(func="base_ang_vel", noise=0.2),
         "projected_gravity": ObsTermCfg(func="projected_gravity", noise=0.05),
+        # the numbers page lists the command as "(x2)", in the column of scales and noises: a scale of 2
         "velocity_command": ObsTermCfg(func="velocity_command", scale=2.0),
         "joint_pos": ObsTermCfg(func="joint_pos_rel", noise=0.01),
         "joint_vel": ObsTermCfg(func="joint_vel", scale=0.05, noise=1.5),
