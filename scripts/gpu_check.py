@@ -42,7 +42,7 @@ def rollout(task: str, num_envs: int, steps: int, graphs: bool, seed: int, overr
         obs_hist.append({g: v.clone() for g, v in obs.items()})
         rew_hist.append(rew.clone())
         done_hist.append(done.clone())
-    graphs_used = sorted(env._graphs)
+    graphs_used = sorted(k for k, g in env._graphs.items() if g is not None)
     env.close()
     return obs_hist, rew_hist, done_hist, graphs_used
 

@@ -164,7 +164,7 @@ class ManagerBasedRLEnv:
             raise ValueError("masked_resets=True cannot run 'reset' events (they take env_ids); "
                              f"move {[t.name for t, _ in self.event_manager.terms['reset']]} to 'startup' "
                              "or set masked_resets=False")
-        self._graphs: dict[str, torch.cuda.CUDAGraph] = {}
+        self._graphs: dict[str, torch.cuda.CUDAGraph | None] = {}  # None: capture failed, run eagerly
         self._warmup: dict[str, int] = {}
         log.info("env ready: %d worlds on %s, obs groups %s, %d actions, dt %.3f s",
                  n, dev, self.observation_manager.group_dims, self.num_actions, self.step_dt)
@@ -285,23 +285,34 @@ class ManagerBasedRLEnv:
             self.obs_buf[name].copy_(value)
 
     def _run(self, name: str, fn) -> None:
-        """Replay ``fn``'s CUDA graph (captured on first use after warm-up) or call it eagerly."""
+        """Replay the CUDA graph of section ``fn`` (captured after 3 eager warm-up calls), or call it
+        eagerly: on the CPU, with ``capture_graphs`` off, or when the capture failed."""
         if not self._use_graphs:
             fn()
             return
-        graph = self._graphs.get(name)
-        if graph is None:
+        if name not in self._graphs:
             self._warmup[name] = self._warmup.get(name, 0) + 1
-            if self._warmup[name] <= 3:  # cuBLAS/allocator warm-up on the current stream
+            if self._warmup[name] <= 3:  # cuBLAS handles and allocator pools settle on this stream
                 fn()
                 return
-            graph = torch.cuda.CUDAGraph()
-            stream = torch.cuda.current_stream(self.device)
-            with torch.cuda.graph(graph, stream=stream):
+            self._graphs[name] = self._capture(name, fn)
+        graph = self._graphs[name]
+        if graph is None:
+            fn()
+        else:
+            graph.replay()  # a capture only records: the first replay runs the captured step
+
+    def _capture(self, name: str, fn) -> torch.cuda.CUDAGraph | None:
+        graph = torch.cuda.CUDAGraph()
+        try:
+            with torch.cuda.graph(graph, stream=torch.cuda.current_stream(self.device)):
                 fn()
-            self._graphs[name] = graph
-            log.info("captured CUDA graph '%s'", name)
-        graph.replay()
+        except RuntimeError as err:  # an op that cannot be captured: keep this section eager
+            log.warning("could not capture section '%s' as a CUDA graph (%s); it runs eagerly", name, err)
+            torch.cuda.synchronize(self.device)
+            return None
+        log.info("captured CUDA graph '%s'", name)
+        return graph
 
     def get_observations(self) -> dict[str, torch.Tensor]:
         return self.obs_buf

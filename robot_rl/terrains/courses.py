@@ -64,7 +64,11 @@ class CourseTable:
         """Draw ``n`` terrain types from ``cfg.type_proportions`` (or all flat ground)."""
         if self.cfg.flat_ground:
             return torch.full((n,), int(TerrainType.FLAT_GROUND), device=self.device, dtype=torch.long)
-        return torch.multinomial(self._type_probs, n, replacement=True, generator=generator)
+        # inverse-CDF draw rather than torch.multinomial: plainly sync-free, so generate() can run
+        # inside a captured CUDA graph (masked resets)
+        u = torch.rand(n, generator=generator, device=self.device)
+        cdf = torch.cumsum(self._type_probs, dim=0)
+        return torch.searchsorted(cdf, u, right=True).clamp_max(len(cdf) - 1)
 
     def generate(
         self,
