@@ -121,6 +121,7 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
         "observations_ms": obs_s * 1e3,
         "resets_and_rest_ms": (env_s - physics_s - post_s - obs_s) * 1e3,
         "capture_graphs": bool(env._use_graphs),
+        "graphs_captured": sorted(k for k, g in env._graphs.items() if g is not None),
         "ppo_iteration_s": iter_s,
         "ppo_env_steps_per_s": n_steps * num_envs / iter_s,
         "ppo_update_s": update_s,
