@@ -129,3 +129,14 @@ def test_cli_evaluate(run_dir, tmp_path, capsys):
     assert rc == 0
     assert "| Height-varying (high) |" in capsys.readouterr().out
     assert (tmp_path / "table.csv").is_file()
+
+
+def test_the_real_reference_manager_exposes_every_signal():
+    from robot_rl.envs.tasks import task_cfg_factory
+    from robot_rl.tools.reference_view import SIGNALS
+
+    cfg = task_cfg_factory("G1-Stones-Teacher")()
+    cfg.num_envs = 2
+    env = ManagerBasedRLEnv(cfg, device="cpu")
+    env.step(torch.zeros(2, env.num_actions))
+    assert set(reference_signals(env)) == set(SIGNALS)

@@ -117,6 +117,26 @@ class ReferenceManager:
         return self.planner.output
 
     @property
+    def y_des(self) -> torch.Tensor:
+        """Desired outputs [N, 21] (order ``references.outputs.OUTPUT_NAMES``)."""
+        return self.planner.output.y_des
+
+    @property
+    def T_s(self) -> torch.Tensor:
+        """Duration of each env's current step [N] s."""
+        return self.planner.output.T_s
+
+    @property
+    def stance_side(self) -> torch.Tensor:
+        """Stance foot [N] (0 left, 1 right)."""
+        return self.planner.output.stance_side
+
+    @property
+    def next_foothold_w(self) -> torch.Tensor:
+        """Target foothold of the swing foot [N, 3], world."""
+        return self.planner.output.next_foothold_w
+
+    @property
     def V(self) -> torch.Tensor:
         return self.tracker.V
 
