@@ -185,8 +185,9 @@ class ManagerBasedRLEnv:
 
         The fixed-shape parts (health check, planner, terminations, rewards; then interval events
         and observations) run as two captured CUDA graphs on the GPU (``EnvCfg.capture_graphs``);
-        only the resets of finished worlds, whose count changes every step, run eagerly. Their
-        outputs live in static buffers that the next step overwrites.
+        the resets of finished worlds, whose count changes every step, run eagerly by index, or as
+        a third graph of masked writes with ``EnvCfg.masked_resets``. Outputs live in static
+        buffers that the next step overwrites.
         """
         self.action_manager.process(action)
         self.sim.step()
@@ -206,10 +207,18 @@ class ManagerBasedRLEnv:
             self.robot.invalidate()
             self._post_reset(reset_ids)
         self._run("observations", self._observe)
-        extras["log"]["Health/overflow_resets"] = self._health_counts["overflow"]
-        extras["log"]["Health/nonfinite_resets"] = self._health_counts["nonfinite"]
+        extras["log"].update(self._monitor_log())
+        return self._finish(extras)
+
+    def _monitor_log(self) -> dict[str, torch.Tensor]:
+        """Health counters and planner tracking figures (device tensors, no host sync)."""
+        out = {"Health/overflow_resets": self._health_counts["overflow"],
+               "Health/nonfinite_resets": self._health_counts["nonfinite"]}
         if self.reference is not None:
-            extras["log"].update(self.reference.log())
+            out.update(self.reference.log())
+        return out
+
+    def _finish(self, extras: dict):
         self.extras = extras
         self.reset_buf = self._done_buf
         return self.obs_buf, self._reward_buf, self._done_buf, extras
@@ -225,13 +234,8 @@ class ManagerBasedRLEnv:
             self._steps_since_log = 0
             extras["log"].update(self._episode_stats.emit())
             extras["log"].update(self.terrain.log())
-            extras["log"]["Health/overflow_resets"] = self._health_counts["overflow"]
-            extras["log"]["Health/nonfinite_resets"] = self._health_counts["nonfinite"]
-            if self.reference is not None:
-                extras["log"].update(self.reference.log())
-        self.extras = extras
-        self.reset_buf = self._done_buf
-        return self.obs_buf, self._reward_buf, self._done_buf, extras
+            extras["log"].update(self._monitor_log())
+        return self._finish(extras)
 
     def _reset_masked(self) -> None:
         """Everything ``_episode_log``, ``_reset_envs`` and ``_post_reset`` do, for the worlds in
