@@ -89,16 +89,25 @@ class CaseResult:
     """Outcome of one checkpoint on one case."""
 
     label: str
+    """Checkpoint label (table column)."""
     row: str
+    """Terrain case (table row)."""
     num_envs: int
+    """Worlds evaluated."""
     successes: int
+    """Worlds whose first ending was the completed course."""
     success_rate: float
+    """successes / num_envs."""
     outcomes: dict[str, int]
     """First-episode endings by cause (termination term names, 'time_limit', 'unhealthy')."""
     mean_episode_s: float
+    """Mean duration of the first episodes [s]."""
     mean_distance_m: float
+    """Mean forward distance of the first episodes [m]."""
     steps: int
+    """Control steps simulated."""
     wall_s: float
+    """Wall-clock time of the case [s]."""
     trace: dict[str, list[float]] = field(default_factory=dict, repr=False)
     """Time series of the tracked world (empty without a planner)."""
 

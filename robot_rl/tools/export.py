@@ -48,11 +48,13 @@ class ExportMismatchError(RuntimeError):
 @dataclass
 class ExportResult:
     out_dir: Path
+    """Folder of the exported files."""
     files: dict[str, Path]
     """'torchscript', 'onnx', 'layout' -> path."""
     max_abs_diff: dict[str, float]
     """Largest |exported - eager| action difference per format."""
     layout: dict
+    """Contents of policy.json."""
 
 
 def observation_layout(env: ManagerBasedRLEnv, groups: Sequence[str]) -> list[dict]:

@@ -59,17 +59,23 @@ class Sim2SimCfg:
     cone: str = "elliptic"
     """Friction cone: 'elliptic' or 'pyramidal'."""
     solver_iterations: int = 100
+    """Newton iterations of the plain-MuJoCo solver (more than training uses)."""
     ls_iterations: int = 50
+    """Line-search iterations per solver iteration."""
     impratio: float = 1.0
+    """Ratio of frictional to normal constraint impedance (elliptic cones)."""
     lin_vel_x: float | None = None
     """Forward command [m/s]; None takes the middle of the run's command range."""
     push_force: float = 100.0
     """Push magnitude [N] (horizontal, on the pelvis)."""
     push_duration_s: float = 0.2
+    """How long each push lasts [s]."""
     push_interval_s: tuple[float, float] = (4.0, 6.0)
     """Time between pushes, uniform [s]; a push never starts before ``push_start_s``."""
     push_start_s: float = 3.0
+    """No push before this time [s]."""
     pushes: bool = True
+    """Apply pushes at all."""
     respawn: bool = True
     """Put the robot back on the last foothold behind it after a fall."""
     max_falls: int = 20
@@ -81,6 +87,7 @@ class Sim2SimCfg:
     min_air_s: float = 0.1
     """A foot must be off the ground this long before its next contact counts as a touchdown [s]."""
     seed: int = 0
+    """Seed of the course and the pushes."""
     log_every: int = 2
     """Log the robot to rerun every this many control steps (0: no rerun log)."""
 
@@ -140,20 +147,32 @@ class Sim2SimReport:
     """Outcome of one rollout (see the module docstring)."""
 
     sim_time_s: float
+    """Simulated time [s]."""
     distance_m: float
+    """Furthest pelvis x reached along the course [m]."""
     first_fall_distance_m: float | None
+    """Pelvis x at the first fall [m] (None without a fall)."""
     completed: bool
+    """Whether the end of the course was reached."""
     falls: list[dict] = field(default_factory=list)
+    """One entry per fall: time, place and cause."""
     falls_by_cause: dict[str, int] = field(default_factory=dict)
+    """Number of falls per failure condition."""
     pushes: list[dict] = field(default_factory=list)
+    """One entry per push applied: time, force, duration."""
     touchdowns: int = 0
+    """Touchdowns on stones and treads (those with a foothold error)."""
     touchdowns_on_platforms: int = 0
+    """Touchdowns on platforms (no foothold error)."""
     foothold_error: dict[str, float] = field(default_factory=dict)
     """Over touchdowns on stones/treads: mean/median/max |xy error| [m], mean |dx|, |dy| [m], the fraction
     with the midsole inside the stone's top face, and the count."""
     wall_s: float = 0.0
+    """Wall-clock time of the run [s]."""
     files: dict[str, str] = field(default_factory=dict)
+    """Written files by kind (report, rerun)."""
     settings: dict = field(default_factory=dict)
+    """The settings the run used."""
 
 
 class Sim2Sim:

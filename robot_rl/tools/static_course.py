@@ -36,23 +36,37 @@ class MixedCourseCfg:
     stones_per_segment: int = 6
     """Stones (or treads) per segment."""
     start_platform_length: float = 1.0
+    """Start platform length along x [m]."""
     rest_platform_length: float = 1.0
     """Platform between two segments [m]."""
     end_platform_length: float = 2.0
+    """End platform length along x [m]."""
     stone_length: float = 0.3
+    """Stone length along x [m] (all kinds but narrow)."""
     narrow_length: float = 0.15
     """Stone length along x of 'narrow' segments [m] (the paper's range is 0.13-0.3)."""
     stone_width: float = 0.75
+    """Stone and stair width along y [m]."""
     stone_thickness: float = 0.15
+    """Stone slab thickness [m]; treads and platforms reach down to the floor."""
     platform_width: float = 0.75
+    """Platform width along y [m]."""
     spawn_offset: float = 0.15
+    """Spawn foothold distance behind the start platform front edge [m]."""
     spacing_min: float = 0.3
+    """Stone centre spacing U(spacing_min, spacing_min + spacing_range d) [m] (as in training)."""
     spacing_range: float = 0.4
+    """See spacing_min [m]."""
     height_step_range: float = 0.2
+    """Height-varying segments: cumulative steps U(-r d, r d) [m]."""
     stair_tread_min: float = 0.2
+    """Stair tread U(stair_tread_min, stair_tread_max) [m]."""
     stair_tread_max: float = 0.3
+    """See stair_tread_min [m]."""
     stair_riser_range: float = 0.2
+    """Stair riser U(0, r d) [m]."""
     floor_clearance: float = 1.0
+    """Lowest box top above the floor (z = 0) [m]."""
     goal_distance: float = 1.2
     """Success line: last stone x + goal_distance [m]."""
     foothold_spacing: float = 0.3
@@ -78,6 +92,7 @@ class StaticCourse:
     segments: list[dict] = field(default_factory=list)
     """Per segment: kind, d, x_start, x_end."""
     floor_z: float = 0.0
+    """Height of the floor plane [m]."""
 
     @property
     def box_top(self) -> np.ndarray:

@@ -53,8 +53,11 @@ class PipelineCfg:
     """An existing pipeline folder to continue."""
 
     teacher_task: str = "G1-Stones-Teacher"
+    """Task of stage 1 (teacher PPO)."""
     distill_task: str = "G1-Stones-Distill"
+    """Task of stage 2 (distillation)."""
     finetune_task: str = "G1-Stones-Finetune"
+    """Task of stage 3 (student finetune)."""
 
     common: list[str] = field(default_factory=list)
     """Overrides applied to every stage (e.g. ``env.num_envs=4096``, ``device=cuda:0``)."""
