@@ -200,9 +200,11 @@ class ManagerBasedRLEnv:
         reset_ids = self._done_buf.nonzero(as_tuple=False).squeeze(-1)  # the step's one host sync
         if reset_ids.numel() > 0:
             self.robot.invalidate()
-            success = self._episode_success(reset_ids)
-            extras["log"].update(self._episode_log(reset_ids, success))
-            self._reset_envs(reset_ids, success)
+            values = self._episode_values()
+            extras["log"].update({k: v[reset_ids].float().mean() for k, v in values.items()})
+            extras["log"].update(self.terrain.log())
+            self.reward_manager.reset(reset_ids)
+            self._reset_envs(reset_ids, values["Episode/success_rate"][reset_ids])
             self.sim.forward_kinematics()
             self.robot.invalidate()
             self._post_reset(reset_ids)
@@ -238,22 +240,14 @@ class ManagerBasedRLEnv:
         return self._finish(extras)
 
     def _reset_masked(self) -> None:
-        """Everything ``_episode_log``, ``_reset_envs`` and ``_post_reset`` do, for the worlds in
+        """What the indexed path (episode log, ``_reset_envs``, ``_post_reset``) does, for the worlds in
         ``_done_buf``, with fixed shapes (graph-capturable). Kinematics are refreshed afterwards."""
         mask = self._done_buf
-        robot, table = self.robot, self.terrain.table
-        success = robot.foot_pos_w[:, :, 0].min(dim=-1).values >= table.goal_x
-        values = self.reward_manager.episode_rates(self.episode_time_s)
-        values.update(self.termination_manager.flags())
-        values["Episode/success_rate"] = success
-        values["Episode/length_s"] = self.episode_time_s
-        values["Episode/distance_m"] = robot.root_pos_w[:, 0] - table.spawn_pos_w[:, 0]
+        values = self._episode_values()
         self._episode_stats.add(mask, values)
-        self.reward_manager.clear_masked(mask)
-        self.terrain.reset_masked(mask, success)
-        qpos = self.sim.init_qpos.expand(self.num_envs, -1).clone()
-        qpos[:, 0:3] = table.spawn_pos_w + self._spawn_offset
-        self.sim.reset_masked(mask, qpos)
+        self.reward_manager.reset(mask)
+        self.terrain.reset_masked(mask, values["Episode/success_rate"])
+        self.sim.reset_masked(mask, self._spawn_qpos(self.terrain.table.spawn_pos_w))
         self.episode_length_buf.masked_fill_(mask, 0)
         self.action_manager.reset(mask)
         self.command_manager.reset(mask)
@@ -328,32 +322,34 @@ class ManagerBasedRLEnv:
         self.sim.forward_kinematics()
         self.robot.invalidate()
         self._post_reset(all_ids)
-        self.reward_manager.reset(all_ids, self.episode_time_s)
+        self.reward_manager.reset(all_ids)
         self._observe()
         return self.obs_buf, self.extras
 
     # -- resets ---------------------------------------------------------------------------------
-    def _episode_success(self, env_ids: torch.Tensor) -> torch.Tensor:
-        """Whether the stance foot got past the success line (``goal_x``), ``[k]`` bool."""
-        foot_x = self.robot.foot_pos_w[env_ids, :, 0].min(dim=-1).values
-        return foot_x >= self.terrain.table.goal_x[env_ids]
+    def past_goal(self) -> torch.Tensor:
+        """Both midsoles beyond the world's success line (last stone + 1.2 m), ``[num_envs]`` bool."""
+        return self.robot.foot_pos_w[:, :, 0].min(dim=-1).values >= self.terrain.table.goal_x
 
-    def _episode_log(self, env_ids: torch.Tensor, success: torch.Tensor) -> dict:
-        out = self.reward_manager.reset(env_ids, self.episode_time_s)
-        out.update(self.termination_manager.log(env_ids))
-        out["Episode/success_rate"] = success.float().mean()
-        out["Episode/length_s"] = self.episode_time_s[env_ids].mean()
-        spawn_x = self.terrain.table.spawn_pos_w[env_ids, 0]
-        out["Episode/distance_m"] = (self.robot.root_pos_w[env_ids, 0] - spawn_x).mean()
-        out.update(self.terrain.log())
-        return out
+    def _episode_values(self) -> dict[str, torch.Tensor]:
+        """What is logged of an episode that ends now, for every world (``[num_envs]`` each); both
+        reset modes average these over their finished worlds."""
+        values = self.reward_manager.episode_rates(self.episode_time_s)
+        values.update(self.termination_manager.flags())
+        values["Episode/success_rate"] = self.past_goal()
+        values["Episode/length_s"] = self.episode_time_s
+        values["Episode/distance_m"] = self.robot.root_pos_w[:, 0] - self.terrain.table.spawn_pos_w[:, 0]
+        return values
+
+    def _spawn_qpos(self, spawn_pos_w: torch.Tensor) -> torch.Tensor:
+        """The keyframe pose (upright, default joints) with the pelvis above ``spawn_pos_w`` [k, 3]."""
+        qpos = self.sim.init_qpos.expand(spawn_pos_w.shape[0], -1).clone()
+        qpos[:, 0:3] = spawn_pos_w + self._spawn_offset
+        return qpos
 
     def _reset_envs(self, env_ids: torch.Tensor, success: torch.Tensor | None) -> None:
         self.terrain.reset(env_ids, success)
-        # the keyframe pose (upright, default joints), pelvis above the world's spawn foothold
-        qpos = self.sim.init_qpos.expand(env_ids.numel(), -1).clone()
-        qpos[:, 0:3] = self.terrain.table.spawn_pos_w[env_ids] + self._spawn_offset
-        self.sim.reset(env_ids, qpos=qpos)
+        self.sim.reset(env_ids, qpos=self._spawn_qpos(self.terrain.table.spawn_pos_w[env_ids]))
         self.episode_length_buf[env_ids] = 0
         self.action_manager.reset(env_ids)
         self.command_manager.reset(env_ids)

@@ -1,4 +1,4 @@
-"""Weighted reward terms; per-term episode sums for logging."""
+"""Weighted reward terms; per-term episode sums for logging (read with ``episode_rates``)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import torch
 
-from robot_rl.envs.managers.terms import Term, TermCfg
+from robot_rl.envs.managers.terms import Term, TermCfg, fill_rows
 
 
 @dataclass
@@ -42,21 +42,9 @@ class RewardManager:
         dur = episode_length_s.clamp_min(1e-6)
         return {f"Episode_Reward/{name}": sums / dur for name, sums in self.episode_sums.items()}
 
-    def clear_masked(self, mask: torch.Tensor) -> None:
-        """Zero the episode sums where ``mask`` [N] is True and reset class terms (no host sync)."""
+    def reset(self, env_ids: torch.Tensor) -> None:
+        """Zero the episode sums of ``env_ids`` (long ids or a [N] bool mask, sync-free) and reset class terms."""
         for sums in self.episode_sums.values():
-            sums.masked_fill_(mask, 0.0)
-        for term, _ in self.terms:
-            term.reset(mask)
-
-    def reset(self, env_ids: torch.Tensor, episode_length_s: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Episode means per second of the finished episodes (``Episode_Reward/<term>``), then clear."""
-        log = {}
-        if env_ids.numel():
-            dur = episode_length_s[env_ids].clamp_min(1e-6)
-            for name, sums in self.episode_sums.items():
-                log[f"Episode_Reward/{name}"] = (sums[env_ids] / dur).mean()
-                sums[env_ids] = 0.0
+            fill_rows(sums, env_ids, 0.0)
         for term, _ in self.terms:
             term.reset(env_ids)
-        return log

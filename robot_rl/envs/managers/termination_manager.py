@@ -37,12 +37,6 @@ class TerminationManager:
         self.time_outs.logical_and_(~self.terminated)
         return self.terminated | self.time_outs
 
-    def log(self, env_ids: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Fraction of finished episodes ended by each term (``Episode_Termination/<term>``)."""
-        if env_ids.numel() == 0:
-            return {}
-        return {f"Episode_Termination/{name}": v[env_ids].float().mean() for name, v in self.values.items()}
-
     def flags(self) -> dict[str, torch.Tensor]:
         """Which term fired this step, ``[N]`` bool each (for masked logging)."""
         return {f"Episode_Termination/{name}": v for name, v in self.values.items()}

@@ -10,7 +10,7 @@ from robot_rl.envs.managers.terms import fill_rows, register_term
 @register_term("termination")
 def course_completed(env) -> torch.Tensor:
     """Both midsoles beyond the success line (last stone + 1.2 m). Configured as a time-out."""
-    return env.robot.foot_pos_w[:, :, 0].min(dim=-1).values >= env.terrain.table.goal_x
+    return env.past_goal()
 
 
 @register_term("termination")
