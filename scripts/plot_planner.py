@@ -238,6 +238,17 @@ SIDE_NAME = ("left", "right")
 SIDE_COLOR = ("tab:blue", "tab:red")
 
 
+def _plot_com_swing_stance(ax, rec, axis: int, name: str) -> None:
+    """CoM, per-side swing foot and stance foot coordinate ``axis`` over time."""
+    ax.plot(rec.t, rec.com_w[:, axis], color="tab:green", lw=2, label=f"CoM {name}")
+    seen = set()
+    for sd, sl in _swing_segments(rec):
+        ax.plot(rec.t[sl], rec.swing_w[sl, axis], color=SIDE_COLOR[sd], lw=1.4,
+                label=f"{SIDE_NAME[sd]} swing {name}" if sd not in seen else None)
+        seen.add(sd)
+    ax.step(rec.t, rec.stance_w[:, axis], where="post", color="0.4", ls=":", lw=1.2, label=f"stance foot {name}")
+
+
 def _swing_segments(rec: Recording):
     """(side of the swinging foot, index slice) per step, split at the switches."""
     starts = list(np.flatnonzero(rec.foot_switch)) + [len(rec.t)]
@@ -299,13 +310,7 @@ def plot(rec: Recording, course: CourseTable, out: Path, title: str) -> None:
     ax0.grid(alpha=0.3)
 
     # (2) horizontal references over time
-    ax1.plot(rec.t, rec.com_w[:, 0], color="tab:green", lw=2, label="CoM x")
-    seen = set()
-    for sd, sl in _swing_segments(rec):
-        ax1.plot(rec.t[sl], rec.swing_w[sl, 0], color=SIDE_COLOR[sd], lw=1.4,
-                 label=f"{SIDE_NAME[sd]} swing x" if sd not in seen else None)
-        seen.add(sd)
-    ax1.step(rec.t, rec.stance_w[:, 0], where="post", color="0.4", ls=":", lw=1.2, label="stance foot x")
+    _plot_com_swing_stance(ax1, rec, 0, "x")
     for s in rec.steps[:-1]:
         ax1.axvline(s.t, color="0.6", lw=0.8, ls="--")
         ax1.text(s.t + 0.5 * s.T_s, 0.03, f"$T_s$={s.T_s:.2f}", transform=ax1.get_xaxis_transform(), ha="center",
@@ -318,13 +323,7 @@ def plot(rec: Recording, course: CourseTable, out: Path, title: str) -> None:
     ax1.grid(alpha=0.3)
 
     # (3) vertical references and u_des
-    ax2.plot(rec.t, rec.com_w[:, 2], color="tab:green", lw=2, label="CoM z")
-    seen = set()
-    for sd, sl in _swing_segments(rec):
-        ax2.plot(rec.t[sl], rec.swing_w[sl, 2], color=SIDE_COLOR[sd], lw=1.4,
-                 label=f"{SIDE_NAME[sd]} swing z" if sd not in seen else None)
-        seen.add(sd)
-    ax2.step(rec.t, rec.stance_w[:, 2], where="post", color="0.4", ls=":", lw=1.2, label="stance foot z")
+    _plot_com_swing_stance(ax2, rec, 2, "z")
     for tt in t_sw:
         ax2.axvline(tt, color="0.6", lw=0.8, ls="--")
     ax2.set_xlabel("time [s]")
