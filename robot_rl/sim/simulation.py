@@ -213,11 +213,6 @@ class Simulation:
             else:
                 self._launch_refresh()
 
-    def physics_step(self) -> None:
-        """One physics step, uncaptured (for tests and plain-MuJoCo comparisons)."""
-        with wp.ScopedDevice(self.wp_device):
-            mjw.step(self.wp_model, self.wp_data)
-
     # -- resets and health -------------------------------------------------------------------
     def reset(self, env_ids: torch.Tensor, qpos: torch.Tensor | None = None,
               qvel: torch.Tensor | None = None) -> None:

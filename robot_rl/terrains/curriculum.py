@@ -43,8 +43,7 @@ class TerrainCurriculum:
 
     def level_histogram(self) -> torch.Tensor:
         """[num_levels] fraction of worlds at each level."""
-        counts = torch.bincount(self.levels, minlength=self.cfg.num_levels)
-        return counts.to(torch.float32) / max(self.num_envs, 1)
+        return level_fractions(self.levels, self.cfg.num_levels)
 
     def stats(self) -> dict[str, float]:
         """Scalars for logging: mean and max level, and the fraction of worlds at each level."""
@@ -55,6 +54,13 @@ class TerrainCurriculum:
         }
         out.update({f"terrain/level_frac_{i}": frac for i, frac in enumerate(hist)})
         return out
+
+
+def level_fractions(levels: torch.Tensor, num_levels: int) -> torch.Tensor:
+    """[num_levels] fraction of ``levels`` [N] at each level (one-hot mean: no host sync, unlike
+    ``bincount``, so it may run every step or inside a captured graph)."""
+    ids = torch.arange(num_levels, device=levels.device)
+    return (levels[:, None] == ids).float().mean(dim=0)
 
 
 def random_levels(

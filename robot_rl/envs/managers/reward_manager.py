@@ -26,13 +26,11 @@ class RewardManager:
         n = env.num_envs
         self.reward = torch.zeros(n, device=env.device)
         self.episode_sums = {t.name: torch.zeros(n, device=env.device) for t, _ in self.terms}
-        self.step_values = {t.name: torch.zeros(n, device=env.device) for t, _ in self.terms}
 
     def compute(self, dt: float) -> torch.Tensor:
         self.reward.zero_()
         for term, weight in self.terms:
             value = term() * (weight * dt)
-            self.step_values[term.name].copy_(value)
             self.episode_sums[term.name] += value
             self.reward += value
         return self.reward

@@ -15,7 +15,7 @@ from robot_rl.terrains import (
     TerrainCurriculum,
     terrain_height_sorted,
 )
-from robot_rl.terrains.curriculum import random_levels
+from robot_rl.terrains.curriculum import level_fractions, random_levels
 
 
 _TABLE_FIELDS = ("box_center_w", "box_half_size", "footholds_w", "spawn_pos_w", "goal_x", "terrain_type",
@@ -51,7 +51,6 @@ class TerrainManager:
         self.curriculum = TerrainCurriculum(cfg, n, dev)
         self.writer = StoneWriter(env.sim.mj_model, env.sim.wp_model, env.sim.wp_data, cfg)
         self.scanner = HeightScanner(cfg.height_scan, dev)
-        self._level_ids = torch.arange(cfg.num_levels, device=dev)
         self._scratch = CourseTable(cfg, n, dev)  # masked resets draw every world here, then merge
         self.generator = torch.Generator(device=dev)
         self.generator.manual_seed(env.seed + 17)
@@ -101,9 +100,9 @@ class TerrainManager:
 
     def log(self) -> dict[str, torch.Tensor]:
         """Mean and max level of the current courses and the fraction of worlds at each level
-        (one-hot sums, not ``bincount``: no host sync, graph-capturable)."""
+        (sync-free, see ``level_fractions``)."""
         levels = self.levels_now()
-        frac = (levels[:, None] == self._level_ids).float().mean(dim=0)
+        frac = level_fractions(levels, self.cfg.num_levels)
         out = {"Terrain/level_mean": levels.float().mean(), "Terrain/level_max": levels.max().float()}
         out.update({f"Terrain/level_frac_{i}": frac[i] for i in range(self.cfg.num_levels)})
         return out
