@@ -56,14 +56,18 @@ class TerrainManager:
         self.generator.manual_seed(env.seed + 17)
 
     def levels_for(self, env_ids: torch.Tensor, success: torch.Tensor | None) -> torch.Tensor:
-        mode = self.level_cfg.mode
-        if mode == "curriculum":
+        """Levels [k] of the next courses of ``env_ids`` (curriculum: after recording ``success``)."""
+        if self.level_cfg.mode == "curriculum":
             if success is None:
                 return self.curriculum.levels[env_ids]
             return self.curriculum.update(env_ids, success)
-        if mode == "random":
-            return random_levels(self.cfg, env_ids.numel(), self.generator, self.env.device)
-        return torch.full((env_ids.numel(),), self.level_cfg.fixed_level, device=self.env.device, dtype=torch.long)
+        return self._drawn_levels(env_ids.numel(), self.generator)
+
+    def _drawn_levels(self, n: int, generator: torch.Generator | None) -> torch.Tensor:
+        """Levels [n] in the 'random' and 'fixed' modes."""
+        if self.level_cfg.mode == "random":
+            return random_levels(self.cfg, n, generator, self.env.device)
+        return torch.full((n,), self.level_cfg.fixed_level, device=self.env.device, dtype=torch.long)
 
     def reset(self, env_ids: torch.Tensor, success: torch.Tensor | None = None) -> None:
         """New courses for ``env_ids`` [k]; ``success`` [k] bool of the episodes that just ended."""
@@ -81,13 +85,10 @@ class TerrainManager:
         worlds' boxes are written (unchanged worlds rewrite their own values). Draws use torch's
         default generator, the one a CUDA graph replays safely.
         """
-        mode, n = self.level_cfg.mode, self.env.num_envs
-        if mode == "curriculum":
+        if self.level_cfg.mode == "curriculum":
             levels = self.curriculum.update_masked(mask, success)
-        elif mode == "random":
-            levels = random_levels(self.cfg, n, None, self.env.device)
         else:
-            levels = torch.full((n,), self.level_cfg.fixed_level, device=self.env.device, dtype=torch.long)
+            levels = self._drawn_levels(self.env.num_envs, None)
         self._scratch.generate(None, levels, difficulty=self._fixed_difficulty())
         for name in _TABLE_FIELDS:
             new, cur = getattr(self._scratch, name), getattr(self.table, name)
@@ -111,6 +112,6 @@ class TerrainManager:
         """Level each world's current course was drawn at ``[num_envs]``."""
         return self.table.level
 
-    def scanner_height_at(self, points_w: torch.Tensor) -> torch.Tensor:
+    def terrain_height_at(self, points_w: torch.Tensor) -> torch.Tensor:
         """Terrain height [m] under arbitrary points ``[num_envs, P, 2 or 3]`` -> ``[num_envs, P]``."""
         return terrain_height_sorted(points_w, self.table, floor_z=self.cfg.height_scan.floor_z)

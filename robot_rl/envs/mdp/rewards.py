@@ -132,7 +132,7 @@ def feet_slide(env) -> torch.Tensor:
 def feet_clearance(env, target_height: float = 0.1, std: float = 0.05, tanh_mult: float = 2.0) -> torch.Tensor:
     """exp(-sum (foot height above terrain - target)^2 * tanh(k |v_xy|) / std): lift moving feet."""
     pos = env.robot.foot_pos_w
-    ground = env.terrain.scanner_height_at(pos)
+    ground = env.terrain.terrain_height_at(pos)
     v, _ = env.robot.foot_vel_w()
     err = torch.square(pos[..., 2] - ground - target_height) * torch.tanh(
         tanh_mult * torch.linalg.vector_norm(v[..., :2], dim=-1))
