@@ -48,7 +48,7 @@ def cmd_train(args: list[str]) -> int:
 
 
 def cmd_pipeline(args: list[str]) -> int:
-    """``robot-rl pipeline [variant=...] [root=...] [resume=<folder>] [teacher.k=v] [distill.k=v] [finetune.k=v] [k=v]``."""
+    """``robot-rl pipeline [variant=...] [root=...] [resume=<folder>] [<stage>.budget_s=<s>] [teacher.k=v] [distill.k=v] [finetune.k=v] [k=v]``."""
     from robot_rl.training.pipeline import STAGES, PipelineCfg, run_pipeline
 
     _, overrides = _split_args(args)
@@ -58,6 +58,11 @@ def cmd_pipeline(args: list[str]) -> int:
         head, _, rest = key.partition(".")
         if key in ("variant", "root", "resume"):
             setattr(cfg, key, value)
+        elif head in STAGES and rest == "budget_s":
+            try:
+                cfg.stage_budget_s[head] = float(value)
+            except ValueError:
+                raise ConfigError(f"{key} must be a number of seconds, got '{value}'") from None
         elif head in STAGES and rest:
             cfg.stage_overrides.setdefault(head, []).append(f"{rest}={value}")
         else:

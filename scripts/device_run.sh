@@ -1,43 +1,95 @@
 #!/usr/bin/env bash
-# One GPU-machine call: graph checks, benchmark variants, then a teacher training run until the time runs out.
-# Usage (on the device, stack installed in /root/site): bash scripts/device_run.sh <train-seconds> [train overrides...]
-# To continue a run from an earlier call, carry its folder (config.yaml + model_<it>.pt) and set
-# RESUME_DIR=<that folder>; SKIP_BENCH=1 skips the checks and benchmarks to give training the whole call.
+# GPU-machine calls of one session, each a whole experiment that ends before its deadline.
+#
+#   bash scripts/device_run.sh start <call-seconds>
+#       graph check, teacher benchmark of three env variants at 4096 envs, the fastest one also at
+#       1024 and 8192, then the PLANC pipeline (variant "proposed") with the fastest env variant:
+#       the teacher trains until the call's deadline and stops resumably.
+#   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> <finetune_s>]
+#       the carried pipeline (.device/run/pipeline.tar) resumes. With teacher_s alone the teacher
+#       trains that long more and stays open. With all three, each stage gets its budget and is then
+#       closed (0 closes the teacher as it is), and the Table I evaluation of the last closed stage
+#       runs if time is left.
+#
+# Everything worth keeping lands in $OUT (8 files at most): bench_teacher.json, gpu_check.json,
+# pipeline.tar (pipeline.json, configs, logs, tensorboard events, the last checkpoint of each stage),
+# eval tables, and a log tail. Run on the device with the stack installed in /root/site.
+# Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 60
 set -u
 export PYTHONPATH=/root/site:$PWD PYTHONUNBUFFERED=1
 python -c "import mujoco_warp, rsl_rl, gymnasium" 2>/dev/null || { echo "NO_STACK: run the three bootstrap calls first"; exit 3; }
-nvidia-smi --query-gpu=name --format=csv,noheader
-TRAIN_S=${1:-300}; shift || true
-if [ -z "${SKIP_BENCH:-}" ]; then
-python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > /root/gpu_check.log 2>&1
-python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check_masked.json" masked_resets=true >> /root/gpu_check.log 2>&1
-grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff)"' "$OUT"/gpu_check*.json
-for variant in "" "env.masked_resets=true" "env.masked_resets=true env.compile_reference=true"; do
-  python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 --steps 30 --repeats 3 --ppo-iters 3 \
-    --out /root/bench.json $variant > /root/bench.log 2>&1
-  echo "variant: ${variant:-default}"; grep -A2 "^# " /root/bench.log | tail -n 2
-  python - "$variant" <<'PY'
-import json, os, sys
-out = os.path.join(os.environ["OUT"], "bench_teacher.json")
-rows = json.load(open(out))["results"] if os.path.exists(out) else []
-new = json.load(open("/root/bench.json"))
-for r in new["results"]:
-    r["variant"] = sys.argv[1] or "default"
-rows += new["results"]
-json.dump({"meta": new["meta"], "results": rows}, open(out, "w"), indent=2)
+PHASE=${1:?start or continue}; CALL_S=${2:?call seconds}
+T0=$(date +%s)
+left() { echo $(( CALL_S - ($(date +%s) - T0) )); }
+nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader
+W=${WORK_DIR:-/root}  # scratch folder (logs, pipeline) on the device
+PL_ROOT=$W/pl
+ENV_VARIANT_FILE=$W/env_variant.txt
+NUM_ENVS=${NUM_ENVS:-4096}; EVAL_ENVS=${EVAL_ENVS:-1024}  # smaller for a dry run on a CPU
+
+pack() {  # the pipeline folder with only the last checkpoint of each run, as one file in $OUT
+  local folder=${1%/}
+  (cd "$(dirname "$folder")" && name=$(basename "$folder") \
+   && { find "$name" -type f ! -name 'model_*.pt'; for run in "$name"/*/*/; do ls -t "$run"model_*.pt 2>/dev/null | head -n 1; done; } > $W/pack.list \
+   && tar -cf "$OUT/pipeline.tar" -T $W/pack.list)
+  ls -la "$OUT/pipeline.tar"
+}
+
+if [ "$PHASE" = start ]; then
+  if [ -z "${SKIP_BENCH:-}" ]; then
+  timeout 150 python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
+  grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff)"' "$OUT/gpu_check.json" \
+    || tail -n 20 $W/gpu_check.log
+  best=""; best_rate=0
+  for variant in "default" "env.masked_resets=true" "env.masked_resets=true env.compile_reference=true"; do
+    ov=$variant; [ "$variant" = default ] && ov=""
+    timeout 150 python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 --steps 30 --repeats 3 \
+      --ppo-iters 3 --out $W/bench.json $ov > $W/bench.log 2>&1 || { echo "variant $variant FAILED"; tail -n 15 $W/bench.log; continue; }
+    rate=$(python scripts/device_bench_merge.py "$variant" $W/bench.json "$OUT/bench_teacher.json")
+    echo "variant: $variant -> PPO env steps/s $rate"
+    if python -c "import sys; sys.exit(0 if float('$rate') > float('$best_rate') else 1)"; then best=$ov; best_rate=$rate; fi
+  done
+  echo "$best" > "$ENV_VARIANT_FILE"
+  echo "fastest env variant: '${best:-default}' ($best_rate env steps/s)"
+  timeout 200 python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 1024 8192 --steps 30 --repeats 3 \
+    --ppo-iters 3 --out $W/bench.json $best > $W/bench.log 2>&1 \
+    && python scripts/device_bench_merge.py "${best:-default}" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
+    || { echo "1024/8192 rows FAILED"; tail -n 15 $W/bench.log; }
+  python scripts/device_bench_merge.py --table "$OUT/bench_teacher.json"
+  else best=""; fi
+  train_s=$(( $(left) - 75 ))
+  echo "teacher: $train_s s"
+  python -m robot_rl pipeline root=$PL_ROOT env.num_envs=$NUM_ENVS $best \
+    teacher.max_time_s=$train_s teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \
+    > $W/train.log 2>&1
+  folder=$(ls -d $PL_ROOT/*/ | head -n 1)
+else
+  TEACHER_S=${3:?}; DISTILL_S=${4:-}; FINETUNE_S=${5:-}
+  mkdir -p $PL_ROOT && tar -xf .device/run/pipeline.tar -C $PL_ROOT
+  folder=$(ls -d $PL_ROOT/*/ | head -n 1)
+  best=$(python - "$folder" <<'PY'
+import sys, yaml, pathlib
+cfg = yaml.safe_load(next(pathlib.Path(sys.argv[1]).glob("teacher/*/config.yaml")).read_text())["env"]
+print(" ".join(f"env.{k}=true" for k in ("masked_resets", "compile_reference") if cfg.get(k)))
 PY
-done
+)
+  echo "env variant of the run: '${best:-default}'"
+  if [ -z "$DISTILL_S" ]; then budgets="teacher.max_time_s=$TEACHER_S"
+  else budgets="teacher.budget_s=$TEACHER_S distill.budget_s=$DISTILL_S finetune.budget_s=$FINETUNE_S"; fi
+  python -m robot_rl pipeline resume=$folder env.num_envs=$NUM_ENVS $best $budgets \
+    teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \
+    distill.agent.max_iterations=100000 distill.agent.save_interval=10 \
+    finetune.agent.max_iterations=100000 finetune.agent.save_interval=20 > $W/train.log 2>&1
+  last=$(python -c "import json,sys; m=json.load(open('$folder/pipeline.json'))['stages']; \
+print(next((m[s]['final_checkpoint'] for s in ('finetune','distill') if m.get(s,{}).get('status')=='done'), ''))")
+  if [ -n "$last" ] && [ "$(left)" -gt 90 ]; then
+    timeout $(( $(left) - 40 )) python -m robot_rl evaluate "student=$last" --num-envs $EVAL_ENVS --max-time-s 30 \
+      --out $W/eval > $W/eval.log 2>&1 || tail -n 5 $W/eval.log
+    cp $W/eval/*.md $W/eval/*.json "$OUT/" 2>/dev/null
+  fi
 fi
-mkdir -p /root/logs/resumed
-extra=()
-if [ -n "${RESUME_DIR:-}" ]; then
-  cp -r "$RESUME_DIR" /root/logs/resumed/run && extra=("resume=/root/logs/resumed/run")
-fi
-timeout "$TRAIN_S" python -m robot_rl train task=G1-Stones-Teacher env.num_envs=4096 agent.max_iterations=20000 \
-  agent.save_interval=50 log_root=/root/logs "${extra[@]}" "$@" > /root/train.log 2>&1
-run=$(dirname "$(ls -t /root/logs/*/*/model_*.pt | head -n 1)")
-cp "$run/config.yaml" "$OUT/teacher_config.yaml"
-cp "$(ls -t "$run"/model_*.pt | head -n 1)" "$OUT/"
-cp "$run"/events.out.tfevents.* "$OUT/"
-grep -E "Learning iteration|Mean reward:|Mean episode length|Episode/distance_m|Episode_Reward/clf:" /root/train.log | tail -n 12 > "$OUT/train_tail.txt"
+pack "$folder"
+grep -E "Learning iteration|Mean reward:|Mean episode length|Episode/distance_m|Episode_Reward/clf:|Loss/behavior|behavior|=== stage|time budget|stopped|Iteration time|Total timesteps" \
+  $W/train.log | tail -n 40 > "$OUT/train_tail.txt"
+tail -n 5 $W/train.log >> "$OUT/train_tail.txt"
 cat "$OUT/train_tail.txt"

@@ -49,3 +49,33 @@ def test_killed_stage_resumes_from_its_last_checkpoint(tmp_path):
     after = json.loads(manifest_path.read_text())["stages"]["finetune"]
     assert after["status"] == "done" and after["run_dir"] == run_dir
     assert latest_checkpoint(run_dir).name == "model_2.pt" and before.name == "model_0.pt"
+
+
+def test_time_budgets_stop_or_close_a_stage(tmp_path):
+    """``max_time_s`` stops a stage resumably (the pipeline halts); ``budget_s`` closes it and moves on."""
+    common = [c for c in COMMON if not c.startswith("agent.max_iterations")] + ["agent.max_iterations=50"]
+    folder = run_pipeline(PipelineCfg(root=str(tmp_path), common=common,
+                                      stage_overrides={"teacher": ["max_time_s=0"]}))
+    manifest = json.loads((folder / "pipeline.json").read_text())
+    teacher = manifest["stages"]["teacher"]
+    # a zero budget is spent by the first iteration: one iteration, a checkpoint, the stage left open
+    assert teacher["status"] == "stopped" and teacher["iterations"] == 1
+    assert latest_checkpoint(teacher["run_dir"]).name == "model_0.pt"
+    assert "distill" not in manifest["stages"]
+
+    # resumed with a small closing budget: one more iteration (model_1), then the stage is closed;
+    # a zero budget closes the distillation after the one iteration it needs for a checkpoint
+    run_pipeline(PipelineCfg(resume=str(folder), common=common,
+                             stage_budget_s={"teacher": 1e-3, "distill": 0.0},
+                             stage_overrides={"finetune": ["max_time_s=0"]}))
+    stages = json.loads((folder / "pipeline.json").read_text())["stages"]
+    assert stages["teacher"]["iterations"] == 2 and stages["teacher"]["closed_by"] == "budget_s=0.001"
+    assert latest_checkpoint(stages["teacher"]["run_dir"]).name == "model_1.pt"
+    assert stages["distill"]["status"] == "done" and stages["distill"]["iterations"] == 1
+    assert stages["finetune"]["status"] == "stopped"
+
+    # a spent budget closes a stage that has a checkpoint without training it further
+    run_pipeline(PipelineCfg(resume=str(folder), common=common, stage_budget_s={"finetune": 0.0}))
+    finetune = json.loads((folder / "pipeline.json").read_text())["stages"]["finetune"]
+    assert finetune["status"] == "done" and finetune["iterations"] == 1
+    assert latest_checkpoint(finetune["run_dir"]).name == "model_0.pt"

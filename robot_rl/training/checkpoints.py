@@ -44,6 +44,14 @@ def latest_checkpoint(run_dir: str | os.PathLike) -> Path | None:
     return best
 
 
+def checkpoint_iteration(path: str | os.PathLike) -> int:
+    """The iteration in a ``model_<it>.pt`` file name."""
+    m = _MODEL_RE.search(Path(path).name)
+    if m is None:
+        raise ValueError(f"{path} is not named model_<iteration>.pt")
+    return int(m.group(1))
+
+
 def resolve_checkpoint(path: str | os.PathLike) -> Path:
     """A checkpoint file, or the latest one in a run folder; errors say what was looked for."""
     p = Path(path)

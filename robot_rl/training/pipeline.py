@@ -24,7 +24,7 @@ from typing import Literal
 
 import torch
 
-from robot_rl.training.checkpoints import atomic_torch_save, latest_checkpoint
+from robot_rl.training.checkpoints import atomic_torch_save, checkpoint_iteration, latest_checkpoint
 from robot_rl.training.train import TrainCfg, resolve_train_cfg, train
 
 log = logging.getLogger(__name__)
@@ -64,6 +64,13 @@ class PipelineCfg:
 
     stage_overrides: dict[str, list[str]] = field(default_factory=dict)
     """Per-stage overrides, keyed by 'teacher', 'distill', 'finetune'."""
+
+    stage_budget_s: dict[str, float] = field(default_factory=dict)
+    """Wall-clock budget [s] per stage for this invocation (CLI ``teacher.budget_s=600``): when it is
+    spent the stage is closed at the iteration it reached and the next stage starts from there. A
+    budget <= 0 closes a stage that already has a checkpoint as it is (one without runs one
+    iteration). A stage stopped by a plain ``max_time_s`` override instead stays open, and the
+    pipeline stops there."""
 
 
 class Manifest:
@@ -134,14 +141,35 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
             entry["start_checkpoint"] = str(init)
             entry["from_student"] = str(student)
             entry["from_teacher"] = str(teacher)
+        budget = cfg.stage_budget_s.get(stage)
+        if budget is not None and budget <= 0 and entry.get("run_dir") and latest_checkpoint(entry["run_dir"]):
+            # a spent budget closes a stage that has a checkpoint without building its env again
+            final = latest_checkpoint(entry["run_dir"])
+            entry.update(status="done", closed_by=f"budget_s={budget}", final_checkpoint=str(final),
+                         iterations=checkpoint_iteration(final) + 1)
+            manifest.save()
+            log.info("stage %s closed at %d iterations (budget spent)", stage, entry["iterations"])
+            continue
+        if budget is not None:
+            extra.append(f"max_time_s={max(budget, 0.0)}")
         stage_cfg = _stage_cfg(cfg, stage, folder, extra)
         entry["status"] = "running"
         manifest.save()
         log.info("=== stage %s: task %s, %d iterations ===", stage, stage_cfg.task, stage_cfg.agent.max_iterations)
         run_dir = train(stage_cfg, on_run_dir=lambda d, e=entry: (e.__setitem__("run_dir", str(d)), manifest.save()))
-        entry["run_dir"] = str(run_dir)
-        entry["final_checkpoint"] = str(latest_checkpoint(run_dir))
-        entry["status"] = "done"
+        final = latest_checkpoint(run_dir)
+        reached = checkpoint_iteration(final) + 1
+        entry.update(run_dir=str(run_dir), final_checkpoint=str(final), iterations=reached)
+        if reached >= stage_cfg.agent.max_iterations:
+            entry["status"], entry["closed_by"] = "done", "max_iterations"
+        elif budget is not None:
+            entry["status"], entry["closed_by"] = "done", f"budget_s={budget}"
+        else:
+            entry["status"] = "stopped"
+            manifest.save()
+            log.info("stage %s stopped at %d of %d iterations; resume=%s continues the pipeline",
+                     stage, reached, stage_cfg.agent.max_iterations, folder)
+            return folder
         manifest.save()
     log.info("pipeline finished: %s", folder)
     return folder

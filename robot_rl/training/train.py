@@ -58,6 +58,10 @@ class TrainCfg:
     init_checkpoint: str | None = None
     """Checkpoint whose weights start a new run (no optimiser state, iteration 0)."""
 
+    max_time_s: float | None = None
+    """Wall-clock budget [s] of this invocation: learning stops after the iteration that spends it,
+    a checkpoint is written and ``resume=<run folder>`` continues. None: run to ``agent.max_iterations``."""
+
     env: EnvCfg = field(default_factory=EnvCfg)
     """Environment settings (defaults come from the task)."""
 
@@ -173,12 +177,49 @@ def train(cfg: TrainCfg, on_run_dir=None) -> Path | None:
         log.info("nothing to do: run already at %d of %d iterations", start_it, cfg.agent.max_iterations)
         return run_dir
     t0 = time.time()
-    runner.learn(remaining, init_at_random_ep_len=cfg.agent.init_at_random_ep_len and not cfg.resume)
+    if cfg.max_time_s is not None:
+        _stop_after(runner, cfg.max_time_s, distributed=ranks.distributed)
+    try:
+        runner.learn(remaining, init_at_random_ep_len=cfg.agent.init_at_random_ep_len and not cfg.resume)
+    except TimeBudgetSpent:
+        if run_dir is not None:
+            runner.save(str(run_dir / f"model_{runner.current_learning_iteration}.pt"))
+        runner.logger.stop_logging_writer()
+        log.info("time budget of %.0f s spent after iteration %d of %d; resume=%s continues",
+                 cfg.max_time_s, runner.current_learning_iteration, cfg.agent.max_iterations, run_dir)
     dt = time.time() - t0
-    steps = remaining * cfg.agent.num_steps_per_env * env.num_envs
-    log.info("trained %d iterations in %.1f s (%.0f env steps/s) -> %s", remaining, dt, steps / dt, run_dir)
+    done = runner.current_learning_iteration - start_it + 1
+    steps = done * cfg.agent.num_steps_per_env * env.num_envs
+    log.info("trained %d iterations in %.1f s (%.0f env steps/s) -> %s", done, dt, steps / dt, run_dir)
     env.close()
     return run_dir
+
+
+class TimeBudgetSpent(Exception):
+    """Raised inside the learning loop, after an iteration is logged, when ``max_time_s`` is spent."""
+
+
+def _stop_after(runner, seconds: float, distributed: bool) -> None:
+    """Make the runner stop after the first iteration that ends past ``seconds`` from now.
+
+    The check sits after rsl-rl's per-iteration log call, so the iteration's update and log are
+    complete and ``current_learning_iteration`` names it. Under torchrun the ranks agree (max of
+    their flags) so that none is left waiting in a collective.
+    """
+    deadline = time.monotonic() + seconds
+    log_iteration = runner.logger.log
+
+    def log_then_check(*args, **kwargs):
+        log_iteration(*args, **kwargs)
+        spent = time.monotonic() >= deadline
+        if distributed:
+            flag = torch.tensor([float(spent)], device=runner.device)
+            torch.distributed.all_reduce(flag, op=torch.distributed.ReduceOp.MAX)
+            spent = bool(flag.item())
+        if spent:
+            raise TimeBudgetSpent
+
+    runner.logger.log = log_then_check
 
 
 def _file_handler(path: Path) -> logging.Handler:
