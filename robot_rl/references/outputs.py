@@ -21,12 +21,7 @@ from __future__ import annotations
 
 import torch
 
-from robot_rl.utils.math import (
-    euler_zyx_from_quat,
-    euler_zyx_rates,
-    rotate_into_yaw_frame,
-    wrap_to_pi,
-)
+from robot_rl.utils.math import euler_zyx_with_rates, rotate_into_yaw_frame, wrap_to_pi
 
 __all__ = [
     "OUTPUT_NAMES",
@@ -88,8 +83,7 @@ def _relative(
     yaw_rate: torch.Tensor,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Position and its time derivative of ``pos_w`` relative to a point moving/yawing with the stance foot."""
-    r = rotate_into_yaw_frame(pos_w - origin_w, yaw)
-    rv = rotate_into_yaw_frame(vel_w - origin_vel_w, yaw)
+    r, rv = rotate_into_yaw_frame(torch.stack((pos_w - origin_w, vel_w - origin_vel_w)), yaw).unbind(0)
     # d/dt Rz(yaw)^T d = Rz(yaw)^T d_dot - yaw_rate e_z x r
     rdot = torch.stack((rv[..., 0] + yaw_rate * r[..., 1], rv[..., 1] - yaw_rate * r[..., 0], rv[..., 2]), -1)
     return r, rdot
@@ -123,14 +117,19 @@ def actual_outputs(
     Returns:
         ``(y, ydot)`` [N, 21] in :data:`OUTPUT_NAMES` order.
     """
-    _, _, st_yaw = euler_zyx_from_quat(stance_quat_w)
-    _, _, st_yaw_rate = euler_zyx_rates(stance_quat_w, stance_angvel_w)
-    com, com_d = _relative(com_pos_w, com_vel_w, stance_pos_w, stance_vel_w, st_yaw, st_yaw_rate)
-    sw, sw_d = _relative(swing_pos_w, swing_vel_w, stance_pos_w, stance_vel_w, st_yaw, st_yaw_rate)
-    pr, pp, py = euler_zyx_from_quat(pelvis_quat_w)
-    prd, ppd, pyd = euler_zyx_rates(pelvis_quat_w, pelvis_angvel_w)
-    sr, sp, sy = euler_zyx_from_quat(swing_quat_w)
-    srd, spd, syd = euler_zyx_rates(swing_quat_w, swing_angvel_w)
+    # the three frames' angles and rates from one batched pass: [N, 3 (stance, pelvis, swing), 3 (r, p, y)]
+    rpy, rpy_d = euler_zyx_with_rates(torch.stack((stance_quat_w, pelvis_quat_w, swing_quat_w), 1),
+                                      torch.stack((stance_angvel_w, pelvis_angvel_w, swing_angvel_w), 1))
+    st_yaw, st_yaw_rate = rpy[:, 0, 2], rpy_d[:, 0, 2]
+    # CoM and swing midsole together: [N, 2, 3]
+    rel, rel_d = _relative(torch.stack((com_pos_w, swing_pos_w), 1), torch.stack((com_vel_w, swing_vel_w), 1),
+                           stance_pos_w.unsqueeze(1), stance_vel_w.unsqueeze(1),
+                           st_yaw.unsqueeze(1), st_yaw_rate.unsqueeze(1))
+    (com, sw), (com_d, sw_d) = rel.unbind(1), rel_d.unbind(1)
+    pr, pp, py = rpy[:, 1].unbind(-1)
+    prd, ppd, pyd = rpy_d[:, 1].unbind(-1)
+    sr, sp, sy = rpy[:, 2].unbind(-1)
+    srd, spd, syd = rpy_d[:, 2].unbind(-1)
     y = torch.cat(
         (
             com,

@@ -449,9 +449,11 @@ class SteppingPlanner:
         st_pos = torch.where(sw3, swing_foot_pos_w, stance_foot_pos_w)
         sw_pos = torch.where(sw3, stance_foot_pos_w, swing_foot_pos_w)
         st_quat = torch.where(sw3, swing_foot_quat_w, stance_foot_quat_w)
-        _, _, old_yaw = euler_zyx_from_quat(stance_foot_quat_w)
-        rel_new_old = rotate_into_yaw_frame(swing_foot_pos_w - stance_foot_pos_w, old_yaw)
-        vel_old = rotate_into_yaw_frame(com_vel_w, old_yaw)
+        # headings of the old stance and swing feet from one batched pass
+        _, _, foot_yaw = euler_zyx_from_quat(torch.stack((stance_foot_quat_w, swing_foot_quat_w), 1))
+        old_yaw = foot_yaw[:, 0]
+        rel_new_old, vel_old = rotate_into_yaw_frame(
+            torch.stack((swing_foot_pos_w - stance_foot_pos_w, com_vel_w), 1), old_yaw.unsqueeze(1)).unbind(1)
         L_moved = impact_momentum(L_about_stance, rel_new_old[:, 0], rel_new_old[:, 2], vel_old[:, 2], vel_old[:, 0])
         L_now = torch.where(switch, L_moved, L_about_stance)
         L_now = torch.nan_to_num(L_now, nan=0.0, posinf=0.0, neginf=0.0)
@@ -467,12 +469,11 @@ class SteppingPlanner:
         f_next, f_after = self._foothold(i_next), self._foothold(i_after)
 
         # ---- current state in the stance-yaw frame
-        _, _, st_yaw = euler_zyx_from_quat(st_quat)
-        rc = rotate_into_yaw_frame(com_pos_w - st_pos, st_yaw)
-        vc = rotate_into_yaw_frame(com_vel_w, st_yaw)
+        st_yaw = torch.where(switch, foot_yaw[:, 1], old_yaw)
+        rc, vc, d_next = rotate_into_yaw_frame(
+            torch.stack((com_pos_w - st_pos, com_vel_w, f_next - st_pos), 1), st_yaw.unsqueeze(1)).unbind(1)
         rc = torch.nan_to_num(rc)
         vc = torch.nan_to_num(vc)
-        d_next = rotate_into_yaw_frame(f_next - st_pos, st_yaw)
         l_des, h_des = d_next[:, 0], d_next[:, 2]
         k_slope = torch.where(l_des > cfg.min_run, h_des / torch.clamp(l_des, min=cfg.min_run), torch.zeros_like(l_des))
         run_next = f_after[:, 0] - f_next[:, 0]

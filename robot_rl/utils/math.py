@@ -81,9 +81,23 @@ def euler_zyx_rates(quat: torch.Tensor, angvel_w: torch.Tensor) -> tuple[torch.T
     ``pitch_dot = w_y cos(roll) - w_z sin(roll)``, ``roll_dot = w_x + yaw_dot sin(pitch)``.
     ``cos(pitch)`` is kept away from 0 (gimbal lock, |pitch| -> pi/2) by a floor of 1e-6.
     """
-    rot = quat_to_matrix(quat)
-    w_b = (rot.transpose(-1, -2) @ angvel_w.unsqueeze(-1)).squeeze(-1)
     roll, pitch, _ = euler_zyx_from_quat(quat)
+    return _euler_rates(quat, angvel_w, roll, pitch)
+
+
+def euler_zyx_with_rates(quat: torch.Tensor, angvel_w: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(rpy, rpy_dot)``, each [..., 3]: :func:`euler_zyx_from_quat` and :func:`euler_zyx_rates` in one pass.
+
+    Stack several frames along a leading dim (e.g. ``[N, 3, 4]``) to get them all from one set of
+    kernels: the planner calls this every control step.
+    """
+    roll, pitch, yaw = euler_zyx_from_quat(quat)
+    rates = _euler_rates(quat, angvel_w, roll, pitch)
+    return torch.stack((roll, pitch, yaw), -1), torch.stack(rates, -1)
+
+
+def _euler_rates(quat, angvel_w, roll, pitch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    w_b = quat_rotate_inverse(quat / torch.linalg.vector_norm(quat, dim=-1, keepdim=True), angvel_w)
     wx, wy, wz = w_b.unbind(-1)
     cp = torch.cos(pitch)
     cp = torch.where(cp.abs() < 1e-6, torch.full_like(cp, 1e-6), cp)
