@@ -458,9 +458,9 @@ class SteppingPlanner:
         L_now = torch.where(switch, L_moved, L_about_stance)
         L_now = torch.nan_to_num(L_now, nan=0.0, posinf=0.0, neginf=0.0)
 
-        self.stance_side.copy_(torch.where(switch, 1 - self.stance_side, self.stance_side))
+        torch.where(switch, 1 - self.stance_side, self.stance_side, out=self.stance_side)
         advance = switch & ~standing
-        self.stance_index.copy_(torch.where(advance, torch.clamp(self.stance_index + 1, max=M - 1), self.stance_index))
+        torch.where(advance, torch.clamp(self.stance_index + 1, max=M - 1), self.stance_index, out=self.stance_index)
         i = self.stance_index
         i_prev = torch.clamp(i - 1, min=0)
         i_next = torch.where(standing, i, torch.clamp(i + 1, max=M - 1))
@@ -508,7 +508,7 @@ class SteppingPlanner:
 
         def keep(new_val: torch.Tensor, buf: torch.Tensor) -> None:
             mask = start if buf.dim() == 1 else start.unsqueeze(-1)
-            buf.copy_(torch.where(mask, new_val, buf))
+            torch.where(mask, new_val, buf, out=buf)  # in place: one kernel, no temporary
 
         keep(t, self.t_step_start)
         keep(T_new, self.T_s)
