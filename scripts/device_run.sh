@@ -14,6 +14,7 @@
 # Everything worth keeping lands in $OUT (8 files at most): bench_teacher.json, gpu_check.json,
 # pipeline.tar (pipeline.json, configs, logs, tensorboard events, the last checkpoint of each stage),
 # eval tables, and a log tail. Run on the device with the stack installed in /root/site.
+# SKIP_TRAIN=1: the checks and benchmarks only.
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 60
 set -u
 export PYTHONPATH=/root/site:$PWD PYTHONUNBUFFERED=1
@@ -37,13 +38,11 @@ pack() {  # the pipeline folder with only the last checkpoint of each run, as on
 
 if [ "$PHASE" = start ]; then
   if [ -z "${SKIP_BENCH:-}" ]; then
-  timeout 150 python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
-  grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff)"' "$OUT/gpu_check.json" \
-    || tail -n 20 $W/gpu_check.log
   best=""; best_rate=0
   for variant in "default" "env.masked_resets=true" "env.masked_resets=true env.compile_reference=true"; do
     ov=$variant; [ "$variant" = default ] && ov=""
-    timeout 150 python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 --steps 30 --repeats 3 \
+    [ "$(left)" -lt 40 ] && { echo "no time left for variant $variant"; continue; }
+    timeout $(( $(left) < 150 ? $(left) - 10 : 150 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 --steps 30 --repeats 3 \
       --ppo-iters 3 --out $W/bench.json $ov > $W/bench.log 2>&1 || { echo "variant $variant FAILED"; tail -n 15 $W/bench.log; continue; }
     rate=$(python scripts/device_bench_merge.py "$variant" $W/bench.json "$OUT/bench_teacher.json")
     echo "variant: $variant -> PPO env steps/s $rate"
@@ -51,12 +50,16 @@ if [ "$PHASE" = start ]; then
   done
   echo "$best" > "$ENV_VARIANT_FILE"
   echo "fastest env variant: '${best:-default}' ($best_rate env steps/s)"
-  timeout 200 python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 1024 8192 --steps 30 --repeats 3 \
+  timeout $(( $(left) < 200 ? $(left) - 10 : 200 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 1024 8192 --steps 30 --repeats 3 \
     --ppo-iters 3 --out $W/bench.json $best > $W/bench.log 2>&1 \
     && python scripts/device_bench_merge.py "${best:-default}" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
     || { echo "1024/8192 rows FAILED"; tail -n 15 $W/bench.log; }
   python scripts/device_bench_merge.py --table "$OUT/bench_teacher.json"
+  [ "$(left)" -gt 60 ] && timeout $(( $(left) < 150 ? $(left) - 10 : 150 )) python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
+  grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff)"' "$OUT/gpu_check.json" \
+    || tail -n 20 $W/gpu_check.log
   else best=""; fi
+  [ -n "${SKIP_TRAIN:-}" ] && { cp $W/gpu_check.log "$OUT/" 2>/dev/null; exit 0; }
   train_s=$(( $(left) - 75 ))
   echo "teacher: $train_s s"
   python -m robot_rl pipeline root=$PL_ROOT env.num_envs=$NUM_ENVS $best \
