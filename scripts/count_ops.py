@@ -1,0 +1,53 @@
+"""Torch operations (>= GPU kernels) per env-step section, on any device: where launches would go.
+
+    python scripts/count_ops.py --task G1-Stones-Teacher --num-envs 4 --top 15
+
+Prints each section's total and its busiest source lines. On the GPU each operation costs a few
+microseconds even inside a CUDA graph, so this ranks launch overhead without a GPU; use
+scripts/profile_step.py on the GPU for time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import torch
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser()
+    p.add_argument("--task", default="G1-Stones-Teacher")
+    p.add_argument("--num-envs", type=int, default=4)
+    p.add_argument("--top", type=int, default=15, help="source lines shown per section")
+    p.add_argument("--device", default="cpu")
+    args = p.parse_args(argv)
+    import warp as wp
+
+    wp.config.quiet = True
+    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
+    from robot_rl.envs.tasks import task_cfg_factory
+    from robot_rl.utils.op_count import count_ops
+
+    cfg = task_cfg_factory(args.task)()
+    cfg.num_envs = args.num_envs
+    cfg.capture_graphs = False
+    cfg.masked_resets = True
+    env = ManagerBasedRLEnv(cfg, device=args.device)
+    env.reset()
+    for _ in range(3):
+        env.step(torch.rand(args.num_envs, env.num_actions, device=env.device) * 2 - 1)
+    sections = {"post_physics": env._post_physics, "observations": env._observe, "masked_resets": env._reset_masked}
+    if env.reference is not None:
+        sections = {"planner (in post_physics)": env.reference.update, **sections}
+    for name, fn in sections.items():
+        ops = count_ops(fn, by_source_line=True)
+        print(f"== {name}: {sum(ops.values())} ops")
+        for where, n in ops.most_common(args.top):
+            print(f"   {n:5d}  {where}")
+    env.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
