@@ -79,3 +79,13 @@ def test_time_budgets_stop_or_close_a_stage(tmp_path):
     finetune = json.loads((folder / "pipeline.json").read_text())["stages"]["finetune"]
     assert finetune["status"] == "done" and finetune["iterations"] == 1
     assert latest_checkpoint(finetune["run_dir"]).name == "model_0.pt"
+
+
+def test_cli_rejects_a_budget_that_is_not_a_number():
+    import pytest
+
+    from robot_rl.cli import cmd_pipeline
+    from robot_rl.config import ConfigError
+
+    with pytest.raises(ConfigError, match="teacher.budget_s must be a number of seconds"):
+        cmd_pipeline(["teacher.budget_s=ten"])
