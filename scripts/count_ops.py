@@ -25,15 +25,10 @@ def main(argv=None) -> int:
     import warp as wp
 
     wp.config.quiet = True
-    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
-    from robot_rl.envs.tasks import task_cfg_factory
+    from robot_rl.envs.tasks import make_gym_env
     from robot_rl.utils.op_count import count_ops
 
-    cfg = task_cfg_factory(args.task)()
-    cfg.num_envs = args.num_envs
-    cfg.capture_graphs = False
-    cfg.masked_resets = True
-    env = ManagerBasedRLEnv(cfg, device=args.device)
+    env = make_gym_env(args.task, args.num_envs, args.device, capture_graphs=False, masked_resets=True)
     env.reset()
     for _ in range(3):
         env.step(torch.rand(args.num_envs, env.num_actions, device=env.device) * 2 - 1)
