@@ -83,3 +83,35 @@ def test_shipped_yaml_configs_resolve(tmp_path):
     assert cfg.env.reference.fixed_step_time == 0.4
     cfg = resolve_train_cfg([root / "teacher.yaml", root / "ablation_no_momentum.yaml"], ["device=cpu"])
     assert cfg.env.reference.zero_momentum_shaping is True
+
+
+def test_rollout_storage_pairs_each_action_with_the_observation_it_was_sampled_from(tmp_path):
+    """The env's outputs are static buffers the next step overwrites; rsl-rl keeps the observation
+    of ``act`` across ``env.step`` and copies it into its storage afterwards. Each stored transition
+    must hold the observation before its step and a log-probability that the stored actor
+    reproduces (a PPO ratio of 1 before any update)."""
+    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
+    from robot_rl.training.train import build_runner
+
+    cfg = _cfg(tmp_path)
+    env = ManagerBasedRLEnv(cfg.env, device="cpu")
+    runner = build_runner(cfg, env, run_dir=None)
+    alg, vec = runner.alg, runner.env
+    obs = vec.get_observations()
+    seen = []
+    with torch.inference_mode():
+        for _ in range(3):
+            seen.append(obs.clone())
+            actions = alg.act(obs)
+            obs, rewards, dones, extras = vec.step(actions)
+            alg.process_env_step(obs, rewards, dones, extras)
+    for k, before in enumerate(seen):
+        for group in before.keys():
+            assert torch.equal(alg.storage.observations[k][group], before[group]), (k, group)
+    # the observations really change from step to step, so the check above can fail
+    assert not torch.equal(seen[0]["policy"], seen[2]["policy"])
+    with torch.inference_mode():
+        alg.actor(alg.storage.observations[1], stochastic_output=True)
+        log_prob = alg.actor.get_output_log_prob(alg.storage.actions[1])
+    assert torch.allclose(log_prob.view(-1), alg.storage.actions_log_prob[1].view(-1), atol=1e-5)
+    env.close()

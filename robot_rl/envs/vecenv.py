@@ -10,7 +10,15 @@ from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
 
 
 class RslRlVecEnv(VecEnv):
-    """Wraps a ``ManagerBasedRLEnv`` for rsl-rl's runners (no copies; tensors stay on the device)."""
+    """Wraps a ``ManagerBasedRLEnv`` for rsl-rl's runners; tensors stay on the device.
+
+    The env writes its observations into static buffers (CUDA-graph outputs) that the next step
+    overwrites. rsl-rl holds on to the observation an action was sampled from across ``env.step``
+    (``PPO.act`` keeps a reference, the rollout storage copies it only after the step), so this
+    adapter hands out a copy of every observation group: without it the storage would pair each
+    action with the *next* observation, the PPO ratio and KL would be wrong from the first
+    minibatch and the adaptive learning rate would collapse to its floor.
+    """
 
     def __init__(self, env: ManagerBasedRLEnv, clip_actions: float | None = None):
         self.env = env
@@ -31,7 +39,8 @@ class RslRlVecEnv(VecEnv):
         self.env.episode_length_buf.copy_(value)
 
     def _wrap(self, obs: dict[str, torch.Tensor]) -> TensorDict:
-        return TensorDict(obs, batch_size=[self.num_envs], device=self.device)
+        """A copy of the env's observation buffers (about 2.8 kB per world for the teacher task)."""
+        return TensorDict({k: v.clone() for k, v in obs.items()}, batch_size=[self.num_envs], device=self.device)
 
     def get_observations(self) -> TensorDict:
         return self._wrap(self.env.get_observations())
