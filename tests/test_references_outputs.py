@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from robot_rl.utils.math import euler_zyx_from_quat, euler_zyx_rates, quat_to_matrix, wrap_to_pi
+from robot_rl.utils.math import euler_zyx_from_quat, euler_zyx_rates, euler_zyx_with_rates, quat_to_matrix, wrap_to_pi
 from robot_rl.references.clf import CLFTracker, clf_value, planc_clf_matrix
 from robot_rl.references.outputs import NUM_OUTPUTS, OUTPUT_NAMES, actual_outputs, output_error
 
@@ -78,6 +78,11 @@ def test_euler_matches_matrix_and_rates_match_finite_differences():
     fd = wrap_to_pi(ep - em) / (2 * h)
     rates = torch.stack(euler_zyx_rates(q, tr.w), -1)
     torch.testing.assert_close(rates, fd, atol=1e-6, rtol=1e-6)
+    # the batched form: frames stacked along dim 1 give each frame's angles and finite-difference rates
+    rpy, rpy_d = euler_zyx_with_rates(torch.stack((q, q.flip(0)), 1), torch.stack((tr.w, tr.w.flip(0)), 1))
+    torch.testing.assert_close(rpy, torch.stack((torch.stack((roll, pitch, yaw), -1),
+                                                 torch.stack((roll, pitch, yaw), -1).flip(0)), 1))
+    torch.testing.assert_close(rpy_d, torch.stack((fd, fd.flip(0)), 1), atol=1e-6, rtol=1e-6)
 
 
 def test_actual_output_rates_are_time_derivatives():
