@@ -2,8 +2,8 @@
 # GPU-machine calls of one session, each a whole experiment that ends before its deadline.
 #
 #   bash scripts/device_run.sh start <call-seconds>
-#       graph check, teacher benchmark of three env variants at 4096 envs, the fastest one also at
-#       1024 and 8192, then the PLANC pipeline (variant "proposed") with the fastest env variant:
+#       teacher benchmark of three env variants at 4096 envs, the fastest one also at 1024 and 8192,
+#       the graph check, then the PLANC pipeline (variant "proposed") with the fastest env variant:
 #       the teacher trains until the call's deadline and stops resumably.
 #   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> <finetune_s>]
 #       the carried pipeline (.device/run/pipeline.tar) resumes. With teacher_s alone the teacher
