@@ -26,16 +26,13 @@ def main(argv=None) -> int:
 
     wp.config.quiet = True
     from robot_rl.envs.tasks import make_gym_env
-    from robot_rl.utils.op_count import count_ops
+    from robot_rl.utils.op_count import count_ops, step_sections
 
     env = make_gym_env(args.task, args.num_envs, args.device, capture_graphs=False, masked_resets=True)
     env.reset()
     for _ in range(3):
         env.step(torch.rand(args.num_envs, env.num_actions, device=env.device) * 2 - 1)
-    sections = {"post_physics": env._post_physics, "observations": env._observe, "masked_resets": env._reset_masked}
-    if env.reference is not None:
-        sections = {"planner (in post_physics)": env.reference.update, **sections}
-    for name, fn in sections.items():
+    for name, fn in step_sections(env).items():
         ops = count_ops(fn, by_source_line=True)
         print(f"== {name}: {sum(ops.values())} ops")
         for where, n in ops.most_common(args.top):

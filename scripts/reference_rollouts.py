@@ -34,11 +34,11 @@ def rollout(env, std: float, steps: int, seed: int) -> dict:
         reward_sum += float(reward.sum())
         for name, hit in env.termination_manager.values.items():
             ended_by[name] += int(hit.sum())
-        for k in done.nonzero().flatten().tolist():
-            lengths.append(float(length[k]) * env.step_dt)
-            returns.append(float(ret[k]))
-            length[k] = 0
-            ret[k] = 0
+        finished = done.bool()
+        lengths += (length[finished] * env.step_dt).tolist()
+        returns += ret[finished].tolist()
+        length.masked_fill_(finished, 0.0)
+        ret.masked_fill_(finished, 0.0)
     return {
         "std": std,
         "episodes": len(lengths),

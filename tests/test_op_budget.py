@@ -11,7 +11,7 @@ import torch
 
 from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
 from robot_rl.envs.tasks import task_cfg_factory
-from robot_rl.utils.op_count import count_ops
+from robot_rl.utils.op_count import count_ops, step_sections
 
 BUDGETS = {"planner": 850, "post_physics": 1050, "observations": 200, "masked_resets": 300}
 """Operations per call, teacher task (planner, CLF rewards, three observation groups)."""
@@ -26,14 +26,9 @@ def _section_counts(num_envs: int) -> dict[str, int]:
     gen = torch.Generator().manual_seed(0)
     for _ in range(3):
         env.step(torch.rand(num_envs, env.num_actions, generator=gen) * 2 - 1)
-    counts = {
-        "planner": count_ops(env.reference.update),
-        "post_physics": count_ops(env._post_physics),
-        "observations": count_ops(env._observe),
-        "masked_resets": count_ops(env._reset_masked),
-    }
+    counts = {name: sum(count_ops(fn).values()) for name, fn in step_sections(env).items()}
     env.close()
-    return {k: sum(v.values()) for k, v in counts.items()}
+    return counts
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +43,7 @@ def test_op_count_does_not_grow_with_the_number_of_worlds(counts):
 
 @pytest.mark.parametrize("section", sorted(BUDGETS))
 def test_sections_stay_within_their_op_budget(counts, section):
-    n = counts[0][section]
+    n = counts[0].get(section, 0)
     assert 0 < n <= BUDGETS[section], f"{section}: {n} ops per call (budget {BUDGETS[section]})"
 
 

@@ -108,6 +108,14 @@ def _stage_cfg(cfg: PipelineCfg, stage: str, folder: Path, extra: list[str]) -> 
     return resolve_train_cfg([], overrides)
 
 
+def _record_final(entry: dict, run_dir: str | os.PathLike) -> int:
+    """Write a stage's run folder, last checkpoint and iterations reached into its manifest entry."""
+    final = latest_checkpoint(run_dir)
+    reached = checkpoint_iteration(final) + 1
+    entry.update(run_dir=str(run_dir), final_checkpoint=str(final), iterations=reached)
+    return reached
+
+
 def run_pipeline(cfg: PipelineCfg) -> Path:
     """Run (or continue) all three stages; returns the pipeline folder."""
     if cfg.resume:
@@ -144,9 +152,8 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
         budget = cfg.stage_budget_s.get(stage)
         if budget is not None and budget <= 0 and entry.get("run_dir") and latest_checkpoint(entry["run_dir"]):
             # a spent budget closes a stage that has a checkpoint without building its env again
-            final = latest_checkpoint(entry["run_dir"])
-            entry.update(status="done", closed_by=f"budget_s={budget}", final_checkpoint=str(final),
-                         iterations=checkpoint_iteration(final) + 1)
+            _record_final(entry, entry["run_dir"])
+            entry.update(status="done", closed_by=f"budget_s={budget}")
             manifest.save()
             log.info("stage %s closed at %d iterations (budget spent)", stage, entry["iterations"])
             continue
@@ -157,9 +164,7 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
         manifest.save()
         log.info("=== stage %s: task %s, %d iterations ===", stage, stage_cfg.task, stage_cfg.agent.max_iterations)
         run_dir = train(stage_cfg, on_run_dir=lambda d, e=entry: (e.__setitem__("run_dir", str(d)), manifest.save()))
-        final = latest_checkpoint(run_dir)
-        reached = checkpoint_iteration(final) + 1
-        entry.update(run_dir=str(run_dir), final_checkpoint=str(final), iterations=reached)
+        reached = _record_final(entry, run_dir)
         if reached >= stage_cfg.agent.max_iterations:
             entry["status"], entry["closed_by"] = "done", "max_iterations"
         elif budget is not None:
