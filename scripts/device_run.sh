@@ -42,7 +42,8 @@ if [ "$PHASE" = start ]; then
   for variant in "default" "env.masked_resets=true" "env.masked_resets=true env.compile_reference=true"; do
     ov=$variant; [ "$variant" = default ] && ov=""
     [ "$(left)" -lt 40 ] && { echo "no time left for variant $variant"; continue; }
-    timeout $(( $(left) < 150 ? $(left) - 10 : 150 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 --steps 30 --repeats 3 \
+    cap=150; [ -z "$best" ] && [ "$best_rate" = 0 ] && cap=240  # the first run also compiles warp's kernels
+    timeout $(( $(left) < cap ? $(left) - 10 : cap )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 --steps 30 --repeats 3 \
       --ppo-iters 3 --out $W/bench.json $ov > $W/bench.log 2>&1 || { echo "variant $variant FAILED"; tail -n 15 $W/bench.log; continue; }
     rate=$(python scripts/device_bench_merge.py "$variant" $W/bench.json "$OUT/bench_teacher.json")
     echo "variant: $variant -> PPO env steps/s $rate"
@@ -55,7 +56,7 @@ if [ "$PHASE" = start ]; then
     && python scripts/device_bench_merge.py "${best:-default}" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
     || { echo "1024/8192 rows FAILED"; tail -n 15 $W/bench.log; }
   python scripts/device_bench_merge.py --table "$OUT/bench_teacher.json"
-  [ "$(left)" -gt 60 ] && timeout $(( $(left) < 150 ? $(left) - 10 : 150 )) python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
+  [ "$(left)" -gt 60 ] && timeout $(( $(left) < 100 ? $(left) - 10 : 100 )) python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
   grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff)"' "$OUT/gpu_check.json" \
     || tail -n 20 $W/gpu_check.log
   else best=""; fi
