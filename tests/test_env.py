@@ -14,6 +14,7 @@ from robot_rl.envs.vecenv import RslRlVecEnv
 def env():
     cfg = task_cfg_factory("G1-Stones-Baseline")()
     cfg.num_envs = 4
+    cfg.masked_resets = False  # the indexed path logs every step; tests/test_masked_resets.py covers the default
     e = ManagerBasedRLEnv(cfg, device="cpu")
     yield e
     e.close()

@@ -231,6 +231,45 @@ def test_standing_envs_step_in_place():
     assert torch.all(pl.output.y_des[standing, 12:] == pl.output.y_des[standing, 12:][0])  # no arm swing
 
 
+def test_stance_index_follows_where_the_foot_landed():
+    """The target is always the stone after the one the stance foot stands on: a robot that steps in
+    place keeps its target 1 stone ahead (bounded l_des), one that lands two stones ahead skips one."""
+    n = 3
+    course = make_course(n, spacing=(0.35, 0.35))
+    pl = _planner(n, course)
+    pm = PointMass.standing_at_spawn(n, torch.float32)
+    L, dt = torch.zeros(n), 0.02
+    ar = torch.arange(n)
+    t = torch.zeros(n)
+    landing = {0: None, 1: 2, 2: 3}  # env -> stones ahead of its stance stone the swing foot is put (None: in place)
+    seen = []
+    for _ in range(int(2.0 / dt)):
+        side = pl.stance_side.clone()
+        # the swing foot is placed (kinematically) on its env's stone, relative to the stance stone
+        for j, skip in landing.items():
+            if skip is not None:
+                base = int(pl.stance_index[j])
+                tgt = course[j, min(base + skip, course.shape[1] - 1)]
+                pm.feet[j, 1 - side[j], 0] = tgt[0]
+                pm.feet[j, 1 - side[j], 2] = tgt[2]
+        st, sw = pm.feet[ar, side], pm.feet[ar, 1 - side]
+        before = pl.stance_index.clone()
+        out = pl.update(t, pm.com, pm.vel, L, st, sw, pm.quat, pm.quat)
+        if t[0] > 0 and out.foot_switch.any():
+            seen.append((before, out.stance_index.clone()))
+            # l_des is the distance from the actual new stance foot to the stone after its own
+            new_st = pm.feet[ar, out.stance_side]
+            torch.testing.assert_close(out.next_foothold_w, course[ar, torch.clamp(out.stance_index + 1, max=course.shape[1] - 1)])
+            torch.testing.assert_close(out.l_des, out.next_foothold_w[:, 0] - new_st[:, 0])
+        t = t + dt
+    assert len(seen) >= 4
+    for before, after in seen:
+        assert after[0] == 0  # stepping in place: still on the spawn foothold, target stone 1
+        assert after[1] == torch.clamp(before[1] + 2, max=course.shape[1] - 1)  # landed 2 stones ahead
+        assert after[2] == torch.clamp(before[2] + 3, max=course.shape[1] - 1)
+    assert float(pl.output.l_des[0]) == pytest.approx(0.35, abs=1e-5)  # bounded, not growing with time
+
+
 def test_reset_subset_leaves_other_envs_untouched():
     n = 8
     course = make_course(n, seed=3)

@@ -105,6 +105,9 @@ class _StubReference:
     def reset(self, env_ids):
         pass
 
+    def reset_masked(self, mask):
+        pass
+
     def log(self):
         return {}
 

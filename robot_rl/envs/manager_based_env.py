@@ -90,17 +90,19 @@ class EnvCfg:
     capture_graphs: bool = True
     """On the GPU, run the fixed-shape parts of a step as captured CUDA graphs (off: eager, for debugging)."""
 
-    masked_resets: bool = False
+    masked_resets: bool = True
     """Reset finished worlds with fixed-shape masked writes inside a captured graph (no host sync
     per step; episode statistics are then logged every ``episode_log_every`` steps). Off: resets by
-    index, eagerly, after one ``nonzero`` per step. Off by default until measured on the GPU."""
+    index, eagerly, after one ``nonzero`` per step (needed for 'reset'-mode events). Measured on an
+    H100 at 4096 envs (docs/benchmarks.md): PPO 124k -> 202k env steps/s."""
 
     episode_log_every: int = 24
     """With masked resets: steps between two read-outs of the episode statistics (rsl-rl's rollout length)."""
 
-    compile_reference: bool = False
-    """``torch.compile`` the planner's per-step update (about 1100 small ops fused into few kernels).
-    Off by default until measured on the GPU; correctness is tested on the CPU (slow test)."""
+    compile_reference: bool | None = None
+    """``torch.compile`` the planner's per-step update (about 800 small ops fused into few kernels).
+    None: on for CUDA devices, off on the CPU (where compiling costs more than it saves). Measured on
+    an H100 at 4096 envs: post-physics section 1.35 -> 0.74 ms; correctness tested on the CPU (slow)."""
 
 
 def build_scene(cfg: EnvCfg) -> mujoco.MjModel:
@@ -145,7 +147,8 @@ class ManagerBasedRLEnv:
         if cfg.reference is not None:
             from robot_rl.envs.managers.reference_manager import ReferenceManager
 
-            self.reference = ReferenceManager(cfg.reference, self, compile_update=cfg.compile_reference)
+            compile_update = dev.type == "cuda" if cfg.compile_reference is None else cfg.compile_reference
+            self.reference = ReferenceManager(cfg.reference, self, compile_update=compile_update)
         self.termination_manager = TerminationManager(cfg.terminations, self)
         self.reward_manager = RewardManager(cfg.rewards, self)
         self.event_manager = EventManager(cfg.events, self)

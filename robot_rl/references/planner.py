@@ -23,8 +23,10 @@ Conventions
 One step (domain) of the planner
 --------------------------------
 A new step starts when ``t >= t_step_start + T_s`` (by time), or on the first update after a reset
-(then with ``T_s = T_init`` and no stance swap). At a switch the stance index advances by one (by
-time, not by detected contact; clamped to the last table entry). At the start of a step, with ``p+`` (CoM x relative to
+(then with ``T_s = T_init`` and no stance swap). At a switch (by time, not by detected contact) the
+stance index becomes the foothold nearest along x to where the new stance foot is: one more when
+the foot landed on its target, the same when it stepped short or in place, so ``l_des`` is always the
+distance from the real stance foot to the stone after it. At the start of a step, with ``p+`` (CoM x relative to
 the new stance), ``L+`` (about it) and ``k = h_des / l_des``:
 
 * ``T_s = step_time(p+, L+, eps l_des, z~)`` with ``z~ = z0 - k p+``, clamped [t_min, t_max], NaN -> t_min.
@@ -459,8 +461,11 @@ class SteppingPlanner:
         L_now = torch.nan_to_num(L_now, nan=0.0, posinf=0.0, neginf=0.0)
 
         torch.where(switch, 1 - self.stance_side, self.stance_side, out=self.stance_side)
-        advance = switch & ~standing
-        torch.where(advance, torch.clamp(self.stance_index + 1, max=M - 1), self.stance_index, out=self.stance_index)
+        # The new stance foot stands on the foothold nearest to it along the course (x); the target is
+        # the one after. Advancing by one per step regardless would let the targets run away from a
+        # robot that steps short or in place (errors of metres, a saturated CLF reward, no gradient).
+        landed = (self.footholds_w[..., 0] - st_pos[:, 0:1]).abs().argmin(dim=-1)
+        torch.where(switch & ~standing, landed, self.stance_index, out=self.stance_index)
         i = self.stance_index
         i_prev = torch.clamp(i - 1, min=0)
         i_next = torch.where(standing, i, torch.clamp(i + 1, max=M - 1))

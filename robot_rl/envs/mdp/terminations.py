@@ -40,18 +40,37 @@ def torso_contact(env) -> torch.Tensor:
 
 @register_term("termination")
 class stalled:
-    """Forward speed below ``min_speed`` [m/s] for ``duration_s`` [s] while commanded to move."""
+    """Forward progress of the whole-body CoM below ``min_speed * duration_s`` [m] over the last
+    ``duration_s`` [s] while commanded to move.
 
-    def __init__(self, env, min_speed: float = 0.1, duration_s: float = 4.0):
+    The numbers page's "|v_x| < 0.1 m/s for 4 s" read as a mean over the window: an instantaneous
+    speed test is reset by every sway of a robot stepping in place, which then never times out and
+    learns to stand (seen on the GPU: 36 s episodes, 0 m travelled). The CoM x is sampled every
+    ``sample_s`` into a ring of ``duration_s / sample_s + 1`` slots per env, so the window spans
+    ``[duration_s, duration_s + sample_s)``. Fixed shapes, no host sync.
+    """
+
+    def __init__(self, env, min_speed: float = 0.1, duration_s: float = 4.0, sample_s: float = 0.2):
+        if not 0 < sample_s <= duration_s:
+            raise ValueError(f"stalled: need 0 < sample_s <= duration_s, got sample_s={sample_s}, "
+                             f"duration_s={duration_s}")
         self.env = env
-        self.min_speed = min_speed
-        self.duration_s = duration_s
-        self.slow_time = torch.zeros(env.num_envs, device=env.device)
+        self.min_progress = min_speed * duration_s
+        self.every = max(1, round(sample_s / env.step_dt))
+        self.slots = round(duration_s / (self.every * env.step_dt)) + 1
+        self.com_x_hist = torch.zeros(env.num_envs, self.slots, device=env.device)
+        self._arange = torch.arange(env.num_envs, device=env.device)
 
     def __call__(self, env) -> torch.Tensor:
-        slow = (env.robot.root_lin_vel_w[:, 0].abs() < self.min_speed) & ~env.command_manager.standing
-        self.slow_time.copy_(torch.where(slow, self.slow_time + env.step_dt, torch.zeros_like(self.slow_time)))
-        return self.slow_time >= self.duration_s
+        k = env.episode_length_buf - 1  # control steps since the reset: 0 on the first step
+        sample = torch.div(k, self.every, rounding_mode="floor")
+        slot = sample.remainder(self.slots)
+        x = env.robot.com_pos_w[:, 0]
+        current = self.com_x_hist[self._arange, slot]
+        self.com_x_hist[self._arange, slot] = torch.where(k.remainder(self.every) == 0, x, current)
+        oldest = self.com_x_hist[self._arange, (slot + 1).remainder(self.slots)]
+        full = sample >= self.slots - 1
+        return full & (x - oldest < self.min_progress) & ~env.command_manager.standing
 
     def reset(self, env_ids: torch.Tensor) -> None:
-        fill_rows(self.slow_time, env_ids, 0.0)
+        """Nothing to clear: a world's ring is refilled from its reset on before it is read."""

@@ -1,0 +1,78 @@
+"""The stalled termination on hand-made CoM tracks (no simulator)."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import pytest
+import torch
+
+from robot_rl.envs.mdp.terminations import stalled
+
+DT = 0.02
+
+
+def _fake_env(n: int, standing: list[bool]):
+    return SimpleNamespace(
+        num_envs=n, device=torch.device("cpu"), step_dt=DT,
+        episode_length_buf=torch.zeros(n, dtype=torch.long),
+        robot=SimpleNamespace(com_pos_w=torch.zeros(n, 3)),
+        command_manager=SimpleNamespace(standing=torch.tensor(standing)),
+    )
+
+
+def _run(term, env, x_of_t, steps):
+    """Step the fake env: CoM x from ``x_of_t(t) -> [N]``; returns the first firing step of each env."""
+    first = [None] * env.num_envs
+    for _ in range(steps):
+        env.episode_length_buf += 1  # the env counts the step before terminations are computed
+        t = env.episode_length_buf.float() * DT
+        env.robot.com_pos_w[:, 0] = x_of_t(t)
+        fired = term(env)
+        for j in torch.nonzero(fired).flatten().tolist():
+            if first[j] is None:
+                first[j] = int(env.episode_length_buf[j])
+    return first
+
+
+def test_swaying_in_place_stalls_and_walking_does_not():
+    env = _fake_env(4, standing=[False, False, False, True])
+    term = stalled(env, min_speed=0.1, duration_s=4.0, sample_s=0.2)
+
+    # env 0 sways in place (peak speed 0.39 m/s: an instantaneous speed test would keep restarting),
+    # env 1 walks at 0.3 m/s, env 2 creeps at 0.05 m/s, env 3 is a standing env swaying in place
+    sway = torch.tensor([0.05, 0.0, 0.0, 0.05])
+    speed = torch.tensor([0.0, 0.3, 0.05, 0.0])
+
+    def x(t):
+        return sway * torch.sin(2 * math.pi * 1.25 * t) + speed * t
+
+    first = _run(term, env, x, steps=400)
+    # the window is full after 4 s (20 samples 0.2 s apart after the first): step 201 at the earliest
+    assert first[0] == 201
+    assert first[1] is None  # 0.3 m/s: 1.2 m per window
+    assert first[2] == 201  # 0.05 m/s: 0.2 m per window, below 0.4 m
+    assert first[3] is None  # standing envs are never stalled
+
+
+def test_window_restarts_after_a_reset():
+    env = _fake_env(2, standing=[False, False])
+    term = stalled(env, duration_s=1.0, sample_s=0.2)
+    still = lambda t: torch.zeros(2)  # noqa: E731
+    first = _run(term, env, still, steps=60)
+    assert first == [51, 51]  # 1 s window: 5 samples after the first, 10 steps apart
+    env.episode_length_buf[1] = 0  # env 1 resets (the env zeroes its step counter)
+    term.reset(torch.tensor([1]))
+    fired = []
+    for _ in range(60):
+        env.episode_length_buf += 1
+        fired.append(term(env).clone())
+    fired = torch.stack(fired)
+    assert fired[:, 0].all()  # env 0 stays stalled
+    assert not fired[:49, 1].any() and fired[50:, 1].all()  # env 1 only once its new window is full
+
+
+def test_bad_sampling_is_an_error():
+    with pytest.raises(ValueError, match="sample_s"):
+        stalled(_fake_env(1, [False]), duration_s=1.0, sample_s=2.0)
