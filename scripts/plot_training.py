@@ -1,9 +1,10 @@
-"""Training curves from a run's tensorboard events: CSV of every scalar and a PNG of chosen ones.
+"""Training curves from a run's tensorboard events: a PNG and a CSV of the chosen scalars.
 
     python scripts/plot_training.py logs/G1-Stones-Teacher/<run> --out docs/figures/teacher.png \\
         --tags Train/mean_reward Train/mean_episode_length Episode_Reward/clf Episode/distance_m
 
-Tags are matched as substrings; with none given a default set is plotted.
+A tag that names a series exactly selects that series alone; otherwise it selects every series it is
+a substring of. With none given a default set is plotted. ``--csv-all`` writes every scalar to the CSV.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True, help="PNG path; a CSV with every scalar is written beside it")
     p.add_argument("--tags", nargs="*", default=list(DEFAULT_TAGS))
     p.add_argument("--title", default="")
+    p.add_argument("--csv-all", action="store_true", help="every scalar in the CSV, not only the plotted ones")
     args = p.parse_args(argv)
     import matplotlib
 
@@ -48,16 +50,16 @@ def main(argv=None) -> int:
     series = load_scalars(args.run_dir)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    with open(out.with_suffix(".csv"), "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["tag", "step", "value"])
-        for tag, pts in sorted(series.items()):
-            w.writerows((tag, s, v) for s, v in pts)
-    chosen = [t for want in args.tags for t in sorted(series) if want in t]
+    chosen = [t for want in args.tags for t in ([want] if want in series else sorted(series)) if want in t]
     chosen = list(dict.fromkeys(chosen))
     if not chosen:
         print(f"none of {args.tags} found; available: {sorted(series)}", file=sys.stderr)
         return 1
+    with open(out.with_suffix(".csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["tag", "step", "value"])
+        for tag in sorted(series) if args.csv_all else chosen:
+            w.writerows((tag, s, v) for s, v in series[tag])
     cols = min(3, len(chosen))
     rows = (len(chosen) + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)

@@ -51,6 +51,22 @@ def test_spawn_stands_on_its_course(env):
     assert (noisy - scan).abs().max() <= 0.1 + 1e-6 and not torch.equal(noisy, scan)
 
 
+def test_noise_is_in_the_terms_units_before_the_scale(env):
+    """joint_vel: noise 1.5 rad/s, scale 0.05 -> at most 0.075 off in the observation (IsaacLab's order)."""
+    from robot_rl.envs.mdp.observations import joint_vel
+
+    env.reset()
+    env.step(torch.zeros(4, env.num_actions))
+    layout = env.observation_manager.term_dims("policy")
+    names = list(layout)
+    start = sum(layout[n] for n in names[: names.index("joint_vel")])
+    clean = joint_vel(env) * 0.05
+    devs = torch.stack([env.observation_manager.compute()["policy"][:, start:start + layout["joint_vel"]] - clean
+                        for _ in range(20)])
+    assert devs.abs().max() <= 0.075 + 1e-6
+    assert devs.abs().max() > 0.05  # the noise is there, uniform over +/-0.075
+
+
 def test_terminated_world_is_reset_and_logged(env):
     env.reset()
     env.sim.data.qpos[2, 1] = 1.0  # push world 2 off the lane: |y| > 0.375 terminates

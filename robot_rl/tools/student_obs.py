@@ -15,7 +15,8 @@ name), width, scale and clip. Observation noise is never added. The functions mi
     height_scan         clip(z_pelvis - hit z + offset) on the yaw-aligned grid, looked up in the
                         course's boxes (``terrain_height_np``, the twin of ``terrain_height``)
 
-then ``x * scale`` and ``clip(x, -clip, clip)`` per term. Computed in float64, returned as float32.
+then ``clip(x, -clip, clip)`` and ``x * scale`` per term (the env's order: the clip is in the
+term's units). Computed in float64, returned as float32.
 """
 
 from __future__ import annotations
@@ -110,10 +111,10 @@ class StudentObservation:
             x = values[t["name"]]
             if x.size != t["dim"]:
                 raise ValueError(f"term '{t['name']}' has {x.size} values, the layout says {t['dim']}")
-            if t["scale"] != 1.0:
-                x = x * t["scale"]
             if t["clip"] is not None:
                 x = np.clip(x, -t["clip"], t["clip"])
+            if t["scale"] != 1.0:
+                x = x * t["scale"]
             parts.append(x)
         return np.concatenate(parts).astype(np.float32)
 

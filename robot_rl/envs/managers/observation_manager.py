@@ -14,13 +14,15 @@ class ObsTermCfg(TermCfg):
     """One observation term."""
 
     scale: float = 1.0
-    """Multiplier applied after the term (before noise)."""
+    """Multiplier applied last, after noise and clip (IsaacLab's order), so that ``noise`` and ``clip``
+    are in the term's own units: joint velocity noise 1.5 [rad/s] with scale 0.05 is +/-0.075 seen."""
 
     noise: float = 0.0
-    """Half-width of additive uniform noise U(-noise, noise), applied only if the group enables noise."""
+    """Half-width of additive uniform noise U(-noise, noise) in the term's units (before ``scale``),
+    applied only if the group enables noise."""
 
     clip: float | None = None
-    """Clip to +/- this after noise; None disables."""
+    """Clip to +/- this (term units) after noise, before ``scale``; None disables."""
 
 
 @dataclass
@@ -62,12 +64,12 @@ class ObservationManager:
                     x = term().reshape(self.env.num_envs, -1).float()
                     if key is not None:
                         memo[key] = x
-                if tc.scale != 1.0:
-                    x = x * tc.scale
                 if noisy and tc.noise > 0.0:
                     x = x + (torch.rand_like(x) * 2.0 - 1.0) * tc.noise
                 if tc.clip is not None:
                     x = x.clamp(-tc.clip, tc.clip)
+                if tc.scale != 1.0:
+                    x = x * tc.scale
                 parts.append(x)
             out[group] = torch.cat(parts, dim=-1)
         if self._dims is None:

@@ -1,0 +1,61 @@
+"""Roll a checkpoint in its own training env and print the planner's tracking errors over time.
+
+    python scripts/rollout_diagnostics.py <model_N.pt or run folder> --noise 0.36 --num-envs 32 --seconds 12
+
+Every 2 s: mean |CoM x error| and |swing x error| (``eta[:, 0]``, ``eta[:, 12]``), ``l_des``, the CLF
+``V``, the mean stance index and episode time; at the end the terminations counted. ``--noise`` adds
+Gaussian noise of that std to the deterministic action, as PPO's sampling does in training (the
+policy's ``Policy/mean_std``). Runs on the CPU by default (``--device``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import torch
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("checkpoint")
+    p.add_argument("--noise", type=float, default=0.0, help="std of Gaussian noise added to each action")
+    p.add_argument("--num-envs", type=int, default=32)
+    p.add_argument("--seconds", type=float, default=12.0)
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args(argv)
+    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
+    from robot_rl.envs.vecenv import RslRlVecEnv
+    from robot_rl.tools.loading import load_policy
+
+    torch.manual_seed(args.seed)
+    loaded = load_policy(args.checkpoint, args.device,
+                         overrides=[f"env.num_envs={args.num_envs}", "env.compile_reference=false"])
+    env = ManagerBasedRLEnv(loaded.run_cfg.env, device=args.device)
+    if env.reference is None:
+        print(f"{loaded.run_cfg.task} has no planner: nothing to diagnose", file=sys.stderr)
+        return 2
+    vec = RslRlVecEnv(env)
+    obs = vec.get_observations()
+    ends = {name: 0 for name in env.termination_manager.values}
+    every = max(1, round(2.0 / env.step_dt))
+    with torch.inference_mode():
+        for k in range(1, round(args.seconds / env.step_dt) + 1):
+            action = loaded.policy(obs)
+            obs, _, _, _ = vec.step(action + args.noise * torch.randn_like(action))
+            for name, hit in env.termination_manager.values.items():
+                ends[name] += int(hit.sum())
+            if k % every == 0:
+                ref, eta = env.reference, env.reference.eta
+                print(f"t={k * env.step_dt:5.1f} s  |com_x err| {eta[:, 0].abs().mean():.3f} m  "
+                      f"|swing_x err| {eta[:, 12].abs().mean():.3f} m  l_des {ref.output.l_des.mean():.3f} m  "
+                      f"V {ref.V.mean():.1f}  stance index {ref.output.stance_index.float().mean():.2f}  "
+                      f"episode {env.episode_time_s.mean():.1f} s", flush=True)
+    print(f"terminations over {args.seconds:g} s of {args.num_envs} worlds: "
+          + ", ".join(f"{k} {v}" for k, v in ends.items() if v))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
