@@ -168,5 +168,7 @@ class StoneWriter:
         self.mocap_pos[rows, self.mocap_ids] = center
         self.geom_size[rows, self.geom_ids] = half
         self.geom_rbound[rows, self.geom_ids] = torch.linalg.vector_norm(half, dim=-1)
-        self.geom_aabb[rows, self.geom_ids, 0] = 0.0
+        # a tensor, not the scalar 0.0: index_put_ moves a Python scalar to the GPU with a host copy,
+        # which a CUDA graph capture refuses (the masked-reset graph writes every world's boxes here)
+        self.geom_aabb[rows, self.geom_ids, 0] = torch.zeros_like(half)
         self.geom_aabb[rows, self.geom_ids, 1] = half
