@@ -90,11 +90,13 @@ class EnvCfg:
     capture_graphs: bool = True
     """On the GPU, run the fixed-shape parts of a step as captured CUDA graphs (off: eager, for debugging)."""
 
-    masked_resets: bool = True
+    masked_resets: bool | None = None
     """Reset finished worlds with fixed-shape masked writes inside a captured graph (no host sync
     per step; episode statistics are then logged every ``episode_log_every`` steps). Off: resets by
-    index, eagerly, after one ``nonzero`` per step (needed for 'reset'-mode events). Measured on an
-    H100 at 4096 envs (docs/benchmarks.md): PPO 124k -> 202k env steps/s."""
+    index, eagerly, after one ``nonzero`` per step (needed for 'reset'-mode events). None: on for
+    CUDA devices unless the task has 'reset' events (H100, 4096 envs: PPO 124k -> 202k env steps/s,
+    docs/benchmarks.md), off on the CPU, where nothing is captured and redrawing every world's
+    course each step costs more."""
 
     episode_log_every: int = 24
     """With masked resets: steps between two read-outs of the episode statistics (rsl-rl's rollout length)."""
@@ -163,7 +165,11 @@ class ManagerBasedRLEnv:
         self._use_graphs = cfg.capture_graphs and dev.type == "cuda"
         self._episode_stats = EpisodeStats(dev)
         self._steps_since_log = 0
-        if cfg.masked_resets and self.event_manager.terms["reset"]:
+        # the reset path this env takes (cfg.masked_resets resolved)
+        has_reset_events = bool(self.event_manager.terms["reset"])
+        self.masked_resets = (dev.type == "cuda" and not has_reset_events) if cfg.masked_resets is None \
+            else cfg.masked_resets
+        if self.masked_resets and self.event_manager.terms["reset"]:
             raise ValueError("masked_resets=True cannot run 'reset' events (they take env_ids); "
                              f"move {[t.name for t, _ in self.event_manager.terms['reset']]} to 'startup' "
                              "or set masked_resets=False")
@@ -189,14 +195,14 @@ class ManagerBasedRLEnv:
         The fixed-shape parts (health check, planner, terminations, rewards; then interval events
         and observations) run as two captured CUDA graphs on the GPU (``EnvCfg.capture_graphs``);
         the resets of finished worlds, whose count changes every step, run eagerly by index, or as
-        a third graph of masked writes with ``EnvCfg.masked_resets``. Outputs live in static
+        a third graph of masked writes with ``EnvCfg.masked_resets`` (the default on the GPU). Outputs live in static
         buffers that the next step overwrites.
         """
         self.action_manager.process(action)
         self.sim.step()
         self.common_step_counter += 1
         self._run("post_physics", self._post_physics)
-        if self.cfg.masked_resets:
+        if self.masked_resets:
             return self._finish_step_masked()
 
         extras = {"time_outs": self._time_out_buf, "log": {}}

@@ -56,12 +56,12 @@ def step_sections(env) -> dict[str, Callable[[], object]]:
     """The fixed-shape sections of a ``ManagerBasedRLEnv`` step, by name, as callables to count.
 
     The planner update (part of ``post_physics``) is listed on its own when the task has one; the
-    masked-reset section needs ``cfg.masked_resets``.
+    masked-reset section needs ``env.masked_resets`` (``cfg.masked_resets=True`` on the CPU).
     """
     sections: dict[str, Callable[[], object]] = {}
     if env.reference is not None:
         sections["planner"] = env.reference.update
     sections.update(post_physics=env._post_physics, observations=env._observe)
-    if env.cfg.masked_resets:
+    if env.masked_resets:
         sections["masked_resets"] = env._reset_masked
     return sections
