@@ -2,20 +2,21 @@
 # GPU-machine calls of one session, each a whole experiment that ends before its deadline.
 #
 #   bash scripts/device_run.sh start <call-seconds>
-#       teacher benchmark of three env variants at 4096 envs, the fastest one also at 1024 and 8192,
+#       teacher benchmark of two env variants at 4096 envs, the fastest one also at 1024 and 8192,
 #       the graph check, then the PLANC pipeline (variant "proposed") with the fastest env variant:
 #       the teacher trains until the call's deadline and stops resumably.
 #   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> <finetune_s>]
-#       the carried pipeline (.device/run/pipeline.tar) resumes. With teacher_s alone the teacher
+#       the carried pipeline (.device/run/pipeline.tar.part.*, as the last call returned them) resumes. With teacher_s alone the teacher
 #       trains that long more and stays open. With all three, each stage gets its budget and is then
 #       closed (0 closes the teacher as it is), and the Table I evaluation of the last closed stage
 #       runs if time is left.
 #
 # Everything worth keeping lands in $OUT (8 files at most): bench_teacher.json, gpu_check.json,
-# pipeline.tar (pipeline.json, configs, logs, tensorboard events, the last checkpoint of each stage),
-# eval tables, and a log tail. Run on the device with the stack installed in /root/site.
+# pipeline.tar.part.* (pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
+# stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
 # SKIP_TRAIN=1: the checks and benchmarks only.
-# Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 60
+# Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
+# For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"].
 set -u
 export PYTHONPATH=/root/site:$PWD PYTHONUNBUFFERED=1
 python -c "import mujoco_warp, rsl_rl, gymnasium" 2>/dev/null || { echo "NO_STACK: run the three bootstrap calls first"; exit 3; }
@@ -28,18 +29,19 @@ PL_ROOT=$W/pl
 ENV_VARIANT_FILE=$W/env_variant.txt
 NUM_ENVS=${NUM_ENVS:-4096}; EVAL_ENVS=${EVAL_ENVS:-1024}  # smaller for a dry run on a CPU
 
-pack() {  # the pipeline folder with only the last checkpoint of each run, as one file in $OUT
-  local folder=${1%/}
+pack() {  # the pipeline folder with only the last checkpoint of each run, in 15 MB parts under $OUT
+  local folder=${1%/}  # (a file that comes back is at most 16 MiB; the parts are rejoined with cat)
   (cd "$(dirname "$folder")" && name=$(basename "$folder") \
    && { find "$name" -type f ! -name 'model_*.pt'; for run in "$name"/*/*/; do ls -t "$run"model_*.pt 2>/dev/null | head -n 1; done; } > $W/pack.list \
-   && tar -cf "$OUT/pipeline.tar" -T $W/pack.list)
-  ls -la "$OUT/pipeline.tar"
+   && tar -cf - -T $W/pack.list | split -b 15M - "$OUT/pipeline.tar.part.")
+  ls -la "$OUT"/pipeline.tar.part.*
 }
 
 if [ "$PHASE" = start ]; then
   if [ -z "${SKIP_BENCH:-}" ]; then
   best=""; best_rate=0
-  for variant in "default" "env.masked_resets=true" "env.masked_resets=true env.compile_reference=true"; do
+  # default: masked resets + compiled planner (the CUDA defaults); the other row shows the compile's share
+  for variant in "default" "env.compile_reference=false"; do
     ov=$variant; [ "$variant" = default ] && ov=""
     [ "$(left)" -lt 40 ] && { echo "no time left for variant $variant"; continue; }
     cap=150; [ -z "$best" ] && [ "$best_rate" = 0 ] && cap=240  # the first run also compiles warp's kernels
@@ -69,12 +71,12 @@ if [ "$PHASE" = start ]; then
   folder=$(ls -d $PL_ROOT/*/ | head -n 1)
 else
   TEACHER_S=${3:?}; DISTILL_S=${4:-}; FINETUNE_S=${5:-}
-  mkdir -p $PL_ROOT && tar -xf .device/run/pipeline.tar -C $PL_ROOT
+  mkdir -p $PL_ROOT && cat .device/run/pipeline.tar.part.* | tar -xf - -C $PL_ROOT
   folder=$(ls -d $PL_ROOT/*/ | head -n 1)
   best=$(python - "$folder" <<'PY'
 import sys, yaml, pathlib
 cfg = yaml.safe_load(next(pathlib.Path(sys.argv[1]).glob("teacher/*/config.yaml")).read_text())["env"]
-print(" ".join(f"env.{k}=true" for k in ("masked_resets", "compile_reference") if cfg.get(k)))
+print(" ".join(f"env.{k}={str(cfg[k]).lower()}" for k in ("masked_resets", "compile_reference") if cfg.get(k) is not None))
 PY
 )
   echo "env variant of the run: '${best:-default}'"
@@ -89,7 +91,7 @@ print(next((m[s]['final_checkpoint'] for s in ('finetune','distill') if m.get(s,
   if [ -n "$last" ] && [ "$(left)" -gt 90 ]; then
     timeout $(( $(left) - 40 )) python -m robot_rl evaluate "student=$last" --num-envs $EVAL_ENVS --max-time-s 30 \
       --out $W/eval > $W/eval.log 2>&1 || tail -n 5 $W/eval.log
-    cp $W/eval/*.md $W/eval/*.json "$OUT/" 2>/dev/null
+    cp -r $W/eval "$folder/eval"  # travels inside the pipeline parts (8 files at most come back)
   fi
 fi
 pack "$folder"
