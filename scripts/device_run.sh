@@ -2,7 +2,7 @@
 # GPU-machine calls of one session, each a whole experiment that ends before its deadline.
 #
 #   bash scripts/device_run.sh start <call-seconds>
-#       teacher benchmark of two env variants at 4096 envs, the fastest one also at 1024 and 8192,
+#       teacher benchmark of three variants at 4096 envs, the fastest one also at 1024 and 8192,
 #       the graph check, then the PLANC pipeline (variant "proposed") with the fastest env variant:
 #       the teacher trains until the call's deadline and stops resumably.
 #   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> <finetune_s>]
@@ -40,8 +40,9 @@ pack() {  # the pipeline folder with only the last checkpoint of each run, in 15
 if [ "$PHASE" = start ]; then
   if [ -z "${SKIP_BENCH:-}" ]; then
   best=""; best_rate=0
-  # default: masked resets + compiled planner (the CUDA defaults); the other row shows the compile's share
-  for variant in "default" "env.compile_reference=false"; do
+  # default: masked resets + compiled planner (the CUDA defaults); the next row shows the compile's
+  # share; the last compiles rsl-rl's update too (measured update: 0.17 s against the probe's 70 ms)
+  for variant in "default" "env.compile_reference=false" "agent.torch_compile_mode=default"; do
     ov=$variant; [ "$variant" = default ] && ov=""
     [ "$(left)" -lt 40 ] && { echo "no time left for variant $variant"; continue; }
     cap=150; [ -z "$best" ] && [ "$best_rate" = 0 ] && cap=240  # the first run also compiles warp's kernels
@@ -75,8 +76,12 @@ else
   folder=$(ls -d $PL_ROOT/*/ | head -n 1)
   best=$(python - "$folder" <<'PY'
 import sys, yaml, pathlib
-cfg = yaml.safe_load(next(pathlib.Path(sys.argv[1]).glob("teacher/*/config.yaml")).read_text())["env"]
-print(" ".join(f"env.{k}={str(cfg[k]).lower()}" for k in ("masked_resets", "compile_reference") if cfg.get(k) is not None))
+run = yaml.safe_load(next(pathlib.Path(sys.argv[1]).glob("teacher/*/config.yaml")).read_text())
+env, agent = run["env"], run["agent"]
+flags = [f"env.{k}={str(env[k]).lower()}" for k in ("masked_resets", "compile_reference") if env.get(k) is not None]
+if agent.get("torch_compile_mode"):
+    flags.append(f"agent.torch_compile_mode={agent['torch_compile_mode']}")
+print(" ".join(flags))
 PY
 )
   echo "env variant of the run: '${best:-default}'"
