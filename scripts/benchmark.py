@@ -92,6 +92,12 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
     post_s = _timeit(lambda: env._run("post_physics", env._post_physics), steps, repeats, dev)
     obs_s = _timeit(lambda: env._run("observations", env._observe), steps, repeats, dev)
     max_con = int(env.sim.max_contacts_per_world())
+    # contact quality over a few more env steps (solver settings trade it against speed); syncs
+    deepest = 0.0
+    for _ in range(10):
+        env_step()
+        deepest = max(deepest, env.sim.max_penetration())
+    penetration_mm = 1e3 * deepest
     max_efc = int(env.sim.max_constraints_per_world())
     overflow = float(env._health_counts["overflow"])
     nonfinite = float(env._health_counts["nonfinite"])
@@ -128,6 +134,7 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
         "ppo_floor_s": n_steps * physics_s + update_s,
         "ppo_vs_floor": (n_steps * physics_s + update_s) / iter_s,
         "max_contacts_per_world": max_con,
+        "max_penetration_mm": penetration_mm,
         "max_constraints_per_world": max_efc,
         "nconmax": cfg.env.sim.nconmax,
         "njmax": cfg.env.sim.njmax,

@@ -12,7 +12,7 @@ import sys
 
 COLUMNS = ("variant", "num_envs", "physics_step_ms", "env_step_ms", "env_vs_physics", "post_physics_ms",
            "observations_ms", "resets_and_rest_ms", "ppo_iteration_s", "ppo_env_steps_per_s", "ppo_vs_floor",
-           "max_contacts_per_world", "overflow_resets")
+           "max_contacts_per_world", "max_penetration_mm", "overflow_resets")
 
 
 def merge(label: str, new_path: str, session_path: str) -> float:

@@ -99,6 +99,27 @@ def test_robot_stands_on_moved_stone_and_falls_where_it_was_moved_away(scene):
     assert min_dist > -0.005, f"penetration {min_dist:.4f} m exceeds 5 mm"
 
 
+def test_max_penetration_reads_a_robot_pushed_into_the_platform(scene):
+    """The benchmark's contact-quality figure: a robot spawned 3 cm too low reads over 1 cm more
+    than one spawned at the right height (under 5 mm), after one 5 ms physics step."""
+    cfg, m = scene
+    sim = Simulation(m, 1, SimConfig(decimation=1), device="cpu")
+    course = CourseTable(cfg.terrain, 1, "cpu")
+    course.generate(None, 0)
+    StoneWriter(sim.mj_model, sim.wp_model, sim.wp_data, cfg.terrain).write(course)
+    readings = {}
+    for sink in (0.0, 0.03):
+        sim.reset(torch.arange(1))
+        qpos = sim.init_qpos.repeat(1, 1)
+        qpos[:, 0:3] = course.spawn_pos_w + torch.tensor([0.0, 0.0, 0.785 - sink])
+        sim.data.qpos.copy_(qpos)
+        sim.forward_kinematics()
+        sim.step()  # collision runs at the start of the step, on the pose set above
+        readings[sink] = sim.max_penetration()
+    assert readings[0.0] < 0.005
+    assert 0.01 < readings[0.03] - readings[0.0] and readings[0.03] < 0.04, readings
+
+
 def test_resized_stone_supports_the_robot(scene):
     cfg, m = scene
     sim = Simulation(m, 2, SimConfig(), device="cpu")

@@ -283,6 +283,13 @@ class Simulation:
         worldid = wp.to_torch(self.wp_data.contact.worldid)[:nacon].long()
         return torch.bincount(worldid, minlength=self.num_envs).max()
 
+    def max_penetration(self) -> float:
+        """Deepest penetration among the active contacts [m] (0 if none); syncs (diagnostics only)."""
+        nacon = int(self.data.nacon[0])
+        if nacon == 0:
+            return 0.0
+        return float(torch.clamp(-self.contact.dist[:nacon].min(), min=0.0))
+
     def max_constraints_per_world(self) -> torch.Tensor:
         """Largest number of constraint rows in any world (for sizing ``njmax``)."""
         return wp.to_torch(self.wp_data.nefc).max()
