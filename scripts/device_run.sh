@@ -14,7 +14,7 @@
 # Everything worth keeping lands in $OUT (8 files at most): bench_teacher.json, gpu_check.json,
 # pipeline.tar.part.* (pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
-# SKIP_TRAIN=1: the checks and benchmarks only.
+# SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also two cheaper solver settings at 4096.
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"].
 set -u
@@ -58,6 +58,15 @@ if [ "$PHASE" = start ]; then
     --ppo-iters 3 --out $W/bench.json $best > $W/bench.log 2>&1 \
     && python scripts/device_bench_merge.py "${best:-default}" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
     || { echo "1024/8192 rows FAILED"; tail -n 15 $W/bench.log; }
+  if [ -n "${SOLVER_SWEEP:-}" ]; then  # fewer Newton / line-search iterations: speed vs penetration
+    for solver in "env.sim.solver_iterations=5 env.sim.ls_iterations=10" "env.sim.solver_iterations=3 env.sim.ls_iterations=6"; do
+      [ "$(left)" -lt 120 ] && break
+      timeout 100 python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 --steps 30 --repeats 3 \
+        --ppo-iters 2 --out $W/bench.json $best $solver > $W/bench.log 2>&1 \
+        && python scripts/device_bench_merge.py "${best:-default} $solver" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
+        || { echo "solver variant $solver FAILED"; tail -n 5 $W/bench.log; }
+    done
+  fi
   python scripts/device_bench_merge.py --table "$OUT/bench_teacher.json"
   [ "$(left)" -gt 60 ] && timeout $(( $(left) < 100 ? $(left) - 10 : 100 )) python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
   grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff)"' "$OUT/gpu_check.json" \
