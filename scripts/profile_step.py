@@ -21,7 +21,8 @@ def main(argv=None) -> int:
     p.add_argument("--num-envs", type=int, default=4096)
     p.add_argument("--iters", type=int, default=5)
     p.add_argument("--out", default="profile.txt")
-    p.add_argument("--masked-resets", action="store_true", help="env.masked_resets=true (the fastest variant)")
+    p.add_argument("--indexed-resets", action="store_true",
+                   help="profile the indexed reset path (default: the env's own, masked on the GPU)")
     args = p.parse_args(argv)
     import warp as wp
 
@@ -32,7 +33,8 @@ def main(argv=None) -> int:
     cfg = task_cfg_factory(args.task)()
     cfg.num_envs = args.num_envs
     cfg.capture_graphs = False
-    cfg.masked_resets = args.masked_resets
+    if args.indexed_resets:
+        cfg.masked_resets = False
     env = ManagerBasedRLEnv(cfg)
     act = torch.zeros(args.num_envs, env.num_actions, device=env.device)
     for _ in range(5):

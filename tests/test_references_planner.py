@@ -259,7 +259,8 @@ def test_stance_index_follows_where_the_foot_landed():
             seen.append((before, out.stance_index.clone()))
             # l_des is the distance from the actual new stance foot to the stone after its own
             new_st = pm.feet[ar, out.stance_side]
-            torch.testing.assert_close(out.next_foothold_w, course[ar, torch.clamp(out.stance_index + 1, max=course.shape[1] - 1)])
+            after = torch.clamp(out.stance_index + 1, max=course.shape[1] - 1)
+            torch.testing.assert_close(out.next_foothold_w, course[ar, after])
             torch.testing.assert_close(out.l_des, out.next_foothold_w[:, 0] - new_st[:, 0])
         t = t + dt
     assert len(seen) >= 4

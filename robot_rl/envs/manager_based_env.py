@@ -169,7 +169,7 @@ class ManagerBasedRLEnv:
         has_reset_events = bool(self.event_manager.terms["reset"])
         self.masked_resets = (dev.type == "cuda" and not has_reset_events) if cfg.masked_resets is None \
             else cfg.masked_resets
-        if self.masked_resets and self.event_manager.terms["reset"]:
+        if self.masked_resets and has_reset_events:
             raise ValueError("masked_resets=True cannot run 'reset' events (they take env_ids); "
                              f"move {[t.name for t, _ in self.event_manager.terms['reset']]} to 'startup' "
                              "or set masked_resets=False")
@@ -195,8 +195,8 @@ class ManagerBasedRLEnv:
         The fixed-shape parts (health check, planner, terminations, rewards; then interval events
         and observations) run as two captured CUDA graphs on the GPU (``EnvCfg.capture_graphs``);
         the resets of finished worlds, whose count changes every step, run eagerly by index, or as
-        a third graph of masked writes with ``EnvCfg.masked_resets`` (the default on the GPU). Outputs live in static
-        buffers that the next step overwrites.
+        a third graph of masked writes with ``EnvCfg.masked_resets`` (the default on the GPU).
+        Outputs live in static buffers that the next step overwrites.
         """
         self.action_manager.process(action)
         self.sim.step()

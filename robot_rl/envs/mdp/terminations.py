@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from robot_rl.envs.managers.terms import fill_rows, register_term
+from robot_rl.envs.managers.terms import register_term
 
 
 @register_term("termination")
