@@ -98,6 +98,9 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
         env_step()
         deepest = max(deepest, env.sim.max_penetration())
     penetration_mm = 1e3 * deepest
+    # physics alone again, from the states random actions lead to (fallen robots, more contacts):
+    # the first figure is from robots standing after the reset, which favours physics over the env
+    rollout_physics_s = _timeit(env.sim.step, steps, repeats, dev)
     max_efc = int(env.sim.max_constraints_per_world())
     overflow = float(env._health_counts["overflow"])
     nonfinite = float(env._health_counts["nonfinite"])
@@ -123,6 +126,8 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
         "env_step_ms": env_s * 1e3,
         "env_steps_per_s": num_envs / env_s,
         "env_vs_physics": physics_s / env_s,
+        "physics_in_rollout_ms": rollout_physics_s * 1e3,
+        "env_vs_physics_in_rollout": rollout_physics_s / env_s,
         "post_physics_ms": post_s * 1e3,
         "observations_ms": obs_s * 1e3,
         "resets_and_rest_ms": (env_s - physics_s - post_s - obs_s) * 1e3,

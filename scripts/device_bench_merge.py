@@ -10,7 +10,7 @@ import json
 import os
 import sys
 
-COLUMNS = ("variant", "num_envs", "physics_step_ms", "env_step_ms", "env_vs_physics", "post_physics_ms",
+COLUMNS = ("variant", "num_envs", "physics_step_ms", "physics_in_rollout_ms", "env_step_ms", "env_vs_physics", "post_physics_ms",
            "observations_ms", "resets_and_rest_ms", "ppo_iteration_s", "ppo_env_steps_per_s", "ppo_vs_floor",
            "max_contacts_per_world", "max_penetration_mm", "overflow_resets")
 
