@@ -6,8 +6,8 @@
 #       the graph check, then the PLANC pipeline (variant "proposed") with the fastest env variant:
 #       the teacher trains until the call's deadline and stops resumably.
 #   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> <finetune_s>]
-#       the carried pipeline (.device/run/pipeline.tar.part.*, as the last call returned them) resumes. With teacher_s alone the teacher
-#       trains that long more and stays open. With all three, each stage gets its budget and is then
+#       the carried pipeline (.device/run/pipeline.tar.part.*, as the last call returned them)
+#       resumes. With teacher_s alone the teacher trains that long more and stays open. With all three, each stage gets its budget and is then
 #       closed (0 closes the teacher as it is), and the Table I evaluation of the last closed stage
 #       runs if time is left.
 #
@@ -16,7 +16,8 @@
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also two cheaper solver settings at 4096.
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
-# For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"].
+# For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
+# (RUN_DIR=<folder> reads them from elsewhere: tests/test_device_run.py).
 set -u
 export PYTHONPATH=/root/site:$PWD PYTHONUNBUFFERED=1
 python -c "import mujoco_warp, rsl_rl, gymnasium" 2>/dev/null || { echo "NO_STACK: run the three bootstrap calls first"; exit 3; }
@@ -25,6 +26,8 @@ T0=$(date +%s)
 left() { echo $(( CALL_S - ($(date +%s) - T0) )); }
 nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader
 W=${WORK_DIR:-/root}  # scratch folder (logs, pipeline) on the device
+mkdir -p "$W"
+rc=0  # the pipeline's exit status, returned after whatever it left is packed
 PL_ROOT=$W/pl
 ENV_VARIANT_FILE=$W/env_variant.txt
 NUM_ENVS=${NUM_ENVS:-4096}; EVAL_ENVS=${EVAL_ENVS:-1024}  # smaller for a dry run on a CPU
@@ -77,11 +80,11 @@ if [ "$PHASE" = start ]; then
   echo "teacher: $train_s s"
   python -m robot_rl pipeline root=$PL_ROOT env.num_envs=$NUM_ENVS $best \
     teacher.max_time_s=$train_s teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \
-    > $W/train.log 2>&1
+    > $W/train.log 2>&1 || rc=$?
   folder=$(ls -d $PL_ROOT/*/ | head -n 1)
 else
   TEACHER_S=${3:?}; DISTILL_S=${4:-}; FINETUNE_S=${5:-}
-  mkdir -p $PL_ROOT && cat .device/run/pipeline.tar.part.* | tar -xf - -C $PL_ROOT
+  mkdir -p $PL_ROOT && cat ${RUN_DIR:-.device/run}/pipeline.tar.part.* | tar -xf - -C $PL_ROOT
   folder=$(ls -d $PL_ROOT/*/ | head -n 1)
   best=$(python - "$folder" <<'PY'
 import sys, yaml, pathlib
@@ -99,7 +102,7 @@ PY
   python -m robot_rl pipeline resume=$folder env.num_envs=$NUM_ENVS $best $budgets \
     teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \
     distill.agent.max_iterations=100000 distill.agent.save_interval=10 \
-    finetune.agent.max_iterations=100000 finetune.agent.save_interval=20 > $W/train.log 2>&1
+    finetune.agent.max_iterations=100000 finetune.agent.save_interval=20 > $W/train.log 2>&1 || rc=$?
   last=$(python -c "import json,sys; m=json.load(open('$folder/pipeline.json'))['stages']; \
 print(next((m[s]['final_checkpoint'] for s in ('finetune','distill') if m.get(s,{}).get('status')=='done'), ''))")
   if [ -n "$last" ] && [ "$(left)" -gt 90 ]; then
@@ -113,3 +116,5 @@ grep -E "Learning iteration|Mean reward:|Mean episode length|Episode/distance_m|
   $W/train.log | tail -n 40 > "$OUT/train_tail.txt"
 tail -n 5 $W/train.log >> "$OUT/train_tail.txt"
 cat "$OUT/train_tail.txt"
+[ "$rc" = 0 ] || echo "pipeline FAILED (exit $rc): see train_tail.txt"
+exit $rc

@@ -1,0 +1,49 @@
+"""scripts/device_run.sh end to end on the CPU (its dry run): a broken device script wastes GPU time."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import tarfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(phase_args, work, out, run_dir=None):
+    env = dict(os.environ, SKIP_BENCH="1", NUM_ENVS="2", EVAL_ENVS="2", WORK_DIR=str(work), OUT=str(out),
+               ROBOT_RL_DEVICE="cpu")
+    if run_dir is not None:
+        env["RUN_DIR"] = str(run_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    return subprocess.run(["bash", "scripts/device_run.sh", *phase_args], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=900)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
+def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
+    first = _run(["start", "85"], tmp_path / "w1", tmp_path / "out1")
+    assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
+    parts = sorted((tmp_path / "out1").glob("pipeline.tar.part.*"))
+    assert parts and all(p.stat().st_size <= 15 * 2**20 for p in parts)
+    carried = tmp_path / "carry"
+    carried.mkdir()
+    for p in parts:
+        shutil.copy(p, carried / p.name)
+    second = _run(["continue", "400", "2", "2", "2"], tmp_path / "w2", tmp_path / "out2", run_dir=carried)
+    assert second.returncode == 0, second.stdout[-2000:] + second.stderr[-2000:]
+    joined = tmp_path / "back.tar"
+    with open(joined, "wb") as f:
+        for p in sorted((tmp_path / "out2").glob("pipeline.tar.part.*")):
+            f.write(p.read_bytes())
+    with tarfile.open(joined) as tar:
+        names = tar.getnames()
+        manifest = json.load(tar.extractfile(next(n for n in names if n.endswith("pipeline.json"))))
+    assert all(manifest["stages"][s]["status"] == "done" for s in ("teacher", "distill", "finetune"))
+    assert any(n.endswith("eval/table.md") for n in names)  # the Table I evaluation travels in the parts
+    assert sum(n.endswith(".pt") and "/finetune/" in n for n in names) == 1  # only the last checkpoint
