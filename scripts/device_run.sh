@@ -3,8 +3,8 @@
 #
 #   bash scripts/device_run.sh start <call-seconds>
 #       teacher benchmark of three variants at 4096 envs, the fastest one also at 1024 and 8192,
-#       the graph check, then the PLANC pipeline (variant "proposed") with the fastest env variant:
-#       the teacher trains until the call's deadline and stops resumably.
+#       (the graph check with GPU_CHECK=1), then the PLANC pipeline (variant "proposed") with the
+#       fastest variant: the teacher trains until the call's deadline and stops resumably.
 #   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> <finetune_s>]
 #       the carried pipeline (.device/run/pipeline.tar.part.*, as the last call returned them)
 #       resumes. With teacher_s alone the teacher trains that long more and stays open. With all three, each stage gets its budget and is then
@@ -15,6 +15,7 @@
 # pipeline.tar.part.* (pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also two cheaper solver settings at 4096.
+# GPU_CHECK=1: also the graph-vs-eager check (made in the third session: agreement).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
 # (RUN_DIR=<folder> reads them from elsewhere: tests/test_device_run.py).
@@ -43,9 +44,9 @@ pack() {  # the pipeline folder with only the last checkpoint of each run, in 15
 if [ "$PHASE" = start ]; then
   if [ -z "${SKIP_BENCH:-}" ]; then
   best=""; best_rate=0
-  # default: masked resets + compiled planner (the CUDA defaults); the next row shows the compile's
-  # share; the last compiles rsl-rl's update too (measured update: 0.17 s against the probe's 70 ms)
-  for variant in "default" "env.compile_reference=false" "agent.torch_compile_mode=default"; do
+  # default: masked resets + compiled planner (the CUDA defaults); then two ways at the PPO update
+  # (0.17 s against the device probe's 70 ms): TF32 matmuls, rsl-rl's torch.compile of the models
+  for variant in "default" "agent.tf32_matmul=true" "agent.tf32_matmul=true agent.torch_compile_mode=default"; do
     ov=$variant; [ "$variant" = default ] && ov=""
     [ "$(left)" -lt 40 ] && { echo "no time left for variant $variant"; continue; }
     cap=150; [ -z "$best" ] && [ "$best_rate" = 0 ] && cap=240  # the first run also compiles warp's kernels
@@ -71,9 +72,11 @@ if [ "$PHASE" = start ]; then
     done
   fi
   python scripts/device_bench_merge.py --table "$OUT/bench_teacher.json"
-  [ "$(left)" -gt 60 ] && timeout $(( $(left) < 100 ? $(left) - 10 : 100 )) python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
-  grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff)"' "$OUT/gpu_check.json" \
-    || tail -n 20 $W/gpu_check.log
+  [ -n "${GPU_CHECK:-}" ] && [ "$(left)" -gt 60 ] && timeout $(( $(left) < 100 ? $(left) - 10 : 100 )) python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
+  if [ -n "${GPU_CHECK:-}" ]; then
+    grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff)"' "$OUT/gpu_check.json" \
+      || tail -n 20 $W/gpu_check.log
+  fi
   else best=""; fi
   [ -n "${SKIP_TRAIN:-}" ] && { cp $W/gpu_check.log "$OUT/" 2>/dev/null; exit 0; }
   train_s=$(( $(left) - 75 ))
@@ -93,6 +96,8 @@ env, agent = run["env"], run["agent"]
 flags = [f"env.{k}={str(env[k]).lower()}" for k in ("masked_resets", "compile_reference") if env.get(k) is not None]
 if agent.get("torch_compile_mode"):
     flags.append(f"agent.torch_compile_mode={agent['torch_compile_mode']}")
+if agent.get("tf32_matmul"):
+    flags.append("agent.tf32_matmul=true")
 print(" ".join(flags))
 PY
 )

@@ -109,6 +109,12 @@ class AgentCfg:
     init_at_random_ep_len: bool = False
     """Start episodes at random lengths (spreads resets over time)."""
 
+    tf32_matmul: bool = False
+    """On CUDA, let float32 matrix products use TF32 tensor cores (``torch.backends.cuda.matmul.
+    allow_tf32``): the policy, critic and update, and, the flag being process-wide, the env's few
+    matmuls (10-bit mantissa products, float32 sums). Off by default until measured: the PPO
+    update took 0.17 s per iteration on an H100 at 4096 envs, the device probe's 70 ms."""
+
 
 def _model_dict(cfg: PolicyCfg, stochastic: bool) -> dict:
     out = {

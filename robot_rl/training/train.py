@@ -129,6 +129,9 @@ def make_run_dir(cfg: TrainCfg) -> Path:
 
 
 def build_runner(cfg: TrainCfg, env: ManagerBasedRLEnv, run_dir: Path | None):
+    if env.device.type == "cuda":
+        torch.backends.cuda.matmul.allow_tf32 = cfg.agent.tf32_matmul
+        torch.backends.cudnn.allow_tf32 = cfg.agent.tf32_matmul
     vec = RslRlVecEnv(env)
     rsl_cfg = to_rsl_rl(cfg.agent)
     rsl_cfg["seed"] = cfg.seed
