@@ -3,7 +3,7 @@
 #
 #   bash scripts/device_run.sh start <call-seconds>
 #       teacher benchmark of three variants at 4096 envs, the fastest one also at 1024 and 8192,
-#       (the graph check with GPU_CHECK=1), then the PLANC pipeline (variant "proposed") with the
+#       the graph-vs-eager check, then the PLANC pipeline (variant "proposed") with the
 #       fastest variant: the teacher trains until the call's deadline and stops resumably.
 #   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> <finetune_s>]
 #       the carried pipeline (.device/run/pipeline.tar.part.*, as the last call returned them)
@@ -15,7 +15,7 @@
 # pipeline.tar.part.* (pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also two cheaper solver settings at 4096.
-# GPU_CHECK=1: also the graph-vs-eager check (made in the third session: agreement).
+# SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
 # (RUN_DIR=<folder> reads them from elsewhere: tests/test_device_run.py).
@@ -72,8 +72,8 @@ if [ "$PHASE" = start ]; then
     done
   fi
   python scripts/device_bench_merge.py --table "$OUT/bench_teacher.json"
-  [ -n "${GPU_CHECK:-}" ] && [ "$(left)" -gt 60 ] && timeout $(( $(left) < 100 ? $(left) - 10 : 100 )) python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
-  if [ -n "${GPU_CHECK:-}" ]; then
+  [ -z "${SKIP_CHECK:-}" ] && [ "$(left)" -gt 60 ] && timeout $(( $(left) < 100 ? $(left) - 10 : 100 )) python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
+  if [ -z "${SKIP_CHECK:-}" ]; then
     grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff)"' "$OUT/gpu_check.json" \
       || tail -n 20 $W/gpu_check.log
   fi

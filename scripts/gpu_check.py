@@ -6,7 +6,10 @@ Builds the task twice with the same seed (graphs on, graphs off), drives both wi
 deterministic actions, and reports the largest difference of observations, rewards and dones.
 Physics on the GPU uses atomics, so tiny differences are expected and grow as robots fall; a
 third, eager rollout measures that drift on its own, to compare the graph-vs-eager gap with.
-Exits non-zero if the first step disagrees or no graph was captured.
+Before step 10, eight worlds are pushed off the lane in every rollout: that step must terminate
+and reset them (the masked-reset graph on the GPU), back on the lane at spawn height; they are left
+out of the comparisons afterwards (their new courses come from differently advanced RNG streams).
+Exits non-zero if the first step disagrees, no graph was captured or a forced reset failed.
 """
 
 from __future__ import annotations
@@ -19,7 +22,12 @@ import sys
 import torch
 
 
-def rollout(task: str, num_envs: int, steps: int, graphs: bool, seed: int, overrides: list[str] = ()):
+def rollout(task: str, num_envs: int, steps: int, graphs: bool, seed: int, overrides: list[str] = (),
+            reset_step: int = 10, forced: int = 8):
+    """Sinusoidal actions for ``steps`` steps; before step ``reset_step`` the first ``forced`` worlds
+    are moved off the lane, so that step terminates and resets them (through the masked-reset
+    graph on the GPU). Returns per-step obs/reward/done, the graphs used and the forced reset's
+    outcome (done, episode length 0, back on the lane at spawn height)."""
     from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
     from robot_rl.envs.tasks import task_cfg_factory
 
@@ -36,22 +44,35 @@ def rollout(task: str, num_envs: int, steps: int, graphs: bool, seed: int, overr
     env = ManagerBasedRLEnv(cfg)
     t = torch.arange(env.num_actions, device=env.device, dtype=torch.float32)
     obs_hist, rew_hist, done_hist = [], [], []
+    forced_reset = {}
     for k in range(steps):
+        if k == reset_step:
+            env.sim.data.qpos[:forced, 1] = 1.0  # |y| > half a stone width: terminated this step
+            env.sim.forward_kinematics()
         action = 0.3 * torch.sin(0.2 * k + t).expand(num_envs, -1)
         obs, rew, done, _ = env.step(action)
-        obs_hist.append({g: v.clone() for g, v in obs.items()})
-        rew_hist.append(rew.clone())
-        done_hist.append(done.clone())
+        if k == reset_step:
+            height = env.robot.root_pos_w[:forced, 2] - env.terrain.table.spawn_pos_w[:forced, 2]
+            forced_reset = {"done": bool(done[:forced].all()),
+                            "episode_length_zero": bool((env.episode_length_buf[:forced] == 0).all()),
+                            "max_abs_y": float(env.robot.root_pos_w[:forced, 1].abs().max()),
+                            "pelvis_height_range": [float(height.min()), float(height.max())]}
+            forced_reset["ok"] = (forced_reset["done"] and forced_reset["episode_length_zero"]
+                                  and forced_reset["max_abs_y"] < 0.05 and 0.7 < float(height.min())
+                                  and float(height.max()) < 0.85)
+        obs_hist.append({g: v[forced:].clone() for g, v in obs.items()})  # reset worlds drew new courses
+        rew_hist.append(rew[forced:].clone())
+        done_hist.append(done[forced:].clone())
     graphs_used = sorted(k for k, g in env._graphs.items() if g is not None)
     env.close()
-    return obs_hist, rew_hist, done_hist, graphs_used
+    return obs_hist, rew_hist, done_hist, graphs_used, forced_reset
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--task", default="G1-Stones-Teacher")
     p.add_argument("--num-envs", type=int, default=256)
-    p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--steps", type=int, default=20, help="> 10: the forced reset happens before step 10")
     p.add_argument("--tol", type=float, default=1e-2)
     p.add_argument("--out", default="gpu_check.json")
     p.add_argument("overrides", nargs="*", help="env config overrides for all rollouts, e.g. masked_resets=true")
@@ -73,7 +94,9 @@ def main(argv=None) -> int:
               "first_step_obs_max_abs_diff": first_obs_diff, "obs_max_abs_diff": obs_diff,
               "reward_max_abs_diff": rew_diff, "done_mismatches": done_diff,
               "eager_vs_eager_obs_max_abs_diff": eager_drift,
-              "ok": bool(a[3]) and first_obs_diff < args.tol and rew_diff < 1.0}
+              "forced_reset_graph": a[4], "forced_reset_eager": b[4],
+              "ok": bool(a[3]) and first_obs_diff < args.tol and rew_diff < 1.0
+              and bool(a[4].get("ok")) and bool(b[4].get("ok"))}
     with open(args.out, "w") as f:
         json.dump(result, f, indent=2)
     print(json.dumps(result, indent=2))
