@@ -1,0 +1,30 @@
+"""scripts/gpu_check.py's rollout on the CPU: the forced termination resets the pushed worlds."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "gpu_check.py"
+
+
+@pytest.fixture(scope="module")
+def gpu_check():
+    spec = importlib.util.spec_from_file_location("gpu_check", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.parametrize("resets", ["masked_resets=true", "masked_resets=false"])
+def test_forced_reset_puts_the_pushed_worlds_back_at_spawn(gpu_check, resets):
+    obs, rew, done, graphs, forced = gpu_check.rollout("G1-Stones-Teacher", 6, 12, graphs=False, seed=3,
+                                                       overrides=[resets], reset_step=10, forced=2)
+    assert forced["ok"], forced
+    assert len(obs) == 12 and obs[0]["policy"].shape[0] == 4  # the pushed worlds are left out
+    assert graphs == []  # nothing is captured on the CPU
+    assert not any(d.any() for d in done[:10])  # no other world ended before the push
