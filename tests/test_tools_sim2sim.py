@@ -92,3 +92,14 @@ def test_backends_agree_and_physics_settings(export_dir):
     assert sim.model.opt.timestep == 0.002 and sim.model.opt.cone == 1 and sim.model.opt.iterations == 100
     # standing on the spawn foothold: the feet are on the start platform's top
     np.testing.assert_allclose(sim.foot_pos()[:, 2], sim.course.box_top[0], atol=0.01)
+
+
+def test_a_robot_standing_still_is_stalled_after_stall_s(export_dir):
+    """The env's rule: too little pelvis progress over the window, whatever the sway."""
+    layout = ExportedPolicy(export_dir, "onnx").layout
+    cfg = Sim2SimCfg(duration_s=3.0, pushes=False, respawn=False, stall_s=0.6)
+    sim = Sim2Sim(layout, build_mixed_course(), cfg)
+    hold = np.zeros(len(layout["joint_names"]), dtype=np.float32)  # the default pose under PD
+    report = sim.run(lambda obs: hold)
+    assert [f["cause"] for f in report.falls] == ["stalled"]
+    assert report.falls[0]["t"] == pytest.approx(0.6, abs=0.021)  # one control step of slack

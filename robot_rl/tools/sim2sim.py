@@ -23,6 +23,7 @@ log (course, footholds, robot, touchdowns, pushes, plots).
 from __future__ import annotations
 
 import argparse
+import collections
 import json
 import logging
 import time
@@ -83,7 +84,8 @@ class Sim2SimCfg:
     torso_mass_kg: float = 0.0
     """Extra torso mass [kg] (the training env adds 0.616 kg as randomisation)."""
     stall_s: float = 4.0
-    """A fall ('stalled') when |v_x| < 0.1 m/s for this long [s]."""
+    """A fall ('stalled') when the pelvis advanced less than 0.1 m/s times this over the last this
+    many seconds [s] (the training env's rule: mean progress, not the instantaneous speed)."""
     min_air_s: float = 0.1
     """A foot must be off the ground this long before its next contact counts as a touchdown [s]."""
     seed: int = 0
@@ -258,7 +260,7 @@ class Sim2Sim:
         torso = bool((touch & np.isin(other, self.torso_geoms)).any())
         return feet, torso
 
-    def failure(self, torso_contact: bool, slow_time: float) -> str | None:
+    def failure(self, torso_contact: bool, stalled: bool) -> str | None:
         """The env's failure conditions on the current state (None when walking)."""
         d = self.data
         com = d.subtree_com[self.pelvis]
@@ -275,7 +277,7 @@ class Sim2Sim:
             return "fell_off_course"
         if torso_contact:
             return "torso_contact"
-        if slow_time >= self.cfg.stall_s:
+        if stalled:
             return "stalled"
         return None
 
@@ -299,7 +301,7 @@ class Sim2Sim:
         falls, pushes, errors, on_top = [], [], [], []
         platform_touchdowns = 0
         air = np.full(2, 1e9)
-        slow = 0.0
+        progress = collections.deque()  # (t, pelvis x) over the last stall_s seconds
         next_push = cfg.push_start_s + self.rng.uniform(*cfg.push_interval_s) if cfg.pushes else np.inf
         push_end, push_force = -1.0, np.zeros(3)
         completed = False
@@ -344,7 +346,11 @@ class Sim2Sim:
                                          colors=(60, 120, 250), radii=0.02)
                             scene.scalar("plots/foothold_error", float(np.linalg.norm(err)))
                 air[side] = 0.0 if feet_touch[side] else air[side] + dt
-            slow = slow + dt if abs(d.qvel[0]) < 0.1 else 0.0
+            progress.append((t, float(d.qpos[0])))
+            while len(progress) > 1 and progress[1][0] <= t - cfg.stall_s + 1e-9:
+                progress.popleft()
+            stalled = (progress[0][0] <= t - cfg.stall_s + 1e-9
+                       and progress[-1][1] - progress[0][1] < 0.1 * cfg.stall_s)
             best_x = max(best_x, float(d.qpos[0]))
             if scene is not None and cfg.log_every and k % cfg.log_every == 0:
                 scene.set_time(t, k)
@@ -356,7 +362,7 @@ class Sim2Sim:
             if feet[:, 0].min() >= c.goal_x:
                 completed = True
                 break
-            why = self.failure(torso_touch, slow)
+            why = self.failure(torso_touch, stalled)
             if why is not None:
                 x = float(d.qpos[0])
                 falls.append({"t": round(t, 3), "x": x, "cause": why})
@@ -369,7 +375,7 @@ class Sim2Sim:
                 behind = np.flatnonzero(c.footholds[:, 0] <= x)
                 self.place(c.footholds[behind[-1] if behind.size else 0])
                 air[:] = 1e9
-                slow = 0.0
+                progress.clear()
                 push_end = -1.0
                 push_force = np.zeros(3)
         d.xfrc_applied[:] = 0.0
