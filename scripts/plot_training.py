@@ -37,7 +37,7 @@ def load_scalars(run_dir: str | Path) -> dict[str, list[tuple[int, float]]]:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run_dir")
-    p.add_argument("--out", required=True, help="PNG path; a CSV with every scalar is written beside it")
+    p.add_argument("--out", required=True, help="PNG path; a CSV of the same scalars is written beside it")
     p.add_argument("--tags", nargs="*", default=list(DEFAULT_TAGS))
     p.add_argument("--title", default="")
     p.add_argument("--csv-all", action="store_true", help="every scalar in the CSV, not only the plotted ones")

@@ -2,8 +2,8 @@
 
     python scripts/rollout_diagnostics.py <model_N.pt or run folder> --noise 0.36 --num-envs 32 --seconds 12
 
-Every 2 s: mean |CoM x error| and |swing x error| (``eta[:, 0]``, ``eta[:, 12]``), ``l_des``, the CLF
-``V``, the mean stance index and episode time; at the end the terminations counted. ``--noise`` adds
+Every 2 s: the reference manager's logged |CoM x error|, |swing x error| and CLF ``V`` (as in
+training's ``Reference/*`` scalars), the mean ``l_des``, stance index and episode time; at the end the terminations counted. ``--noise`` adds
 Gaussian noise of that std to the deterministic action, as PPO's sampling does in training (the
 policy's ``Policy/mean_std``). Runs on the CPU by default (``--device``).
 """
@@ -47,10 +47,12 @@ def main(argv=None) -> int:
             for name, hit in env.termination_manager.values.items():
                 ends[name] += int(hit.sum())
             if k % every == 0:
-                ref, eta = env.reference, env.reference.eta
-                print(f"t={k * env.step_dt:5.1f} s  |com_x err| {eta[:, 0].abs().mean():.3f} m  "
-                      f"|swing_x err| {eta[:, 12].abs().mean():.3f} m  l_des {ref.output.l_des.mean():.3f} m  "
-                      f"V {ref.V.mean():.1f}  stance index {ref.output.stance_index.float().mean():.2f}  "
+                ref = env.reference
+                logged = ref.log()  # the training log's Reference/* figures of this step
+                print(f"t={k * env.step_dt:5.1f} s  |com_x err| {logged['Reference/com_x_error']:.3f} m  "
+                      f"|swing_x err| {logged['Reference/swing_x_error']:.3f} m  "
+                      f"l_des {ref.output.l_des.mean():.3f} m  V {logged['Reference/V']:.1f}  "
+                      f"stance index {ref.output.stance_index.float().mean():.2f}  "
                       f"episode {env.episode_time_s.mean():.1f} s", flush=True)
     print(f"terminations over {args.seconds:g} s of {args.num_envs} worlds: "
           + ", ".join(f"{k} {v}" for k, v in ends.items() if v))
