@@ -2,7 +2,8 @@
 
     python scripts/count_ops.py --task G1-Stones-Teacher --num-envs 4 --top 15
 
-Prints each section's total and its busiest source lines. On the GPU each operation costs a few
+Prints each section's total, its busiest source lines and any op that would keep it out of a CUDA
+graph (a host copy or sync). On the GPU each operation costs a few
 microseconds even inside a CUDA graph, so this ranks launch overhead without a GPU; use
 scripts/profile_step.py on the GPU for time.
 """
@@ -26,7 +27,7 @@ def main(argv=None) -> int:
 
     wp.config.quiet = True
     from robot_rl.envs.tasks import make_gym_env
-    from robot_rl.utils.op_count import count_ops, step_sections
+    from robot_rl.utils.op_count import capture_breakers, count_ops, step_sections
 
     env = make_gym_env(args.task, args.num_envs, args.device, capture_graphs=False, masked_resets=True)
     env.reset()
@@ -37,6 +38,8 @@ def main(argv=None) -> int:
         print(f"== {name}: {sum(ops.values())} ops")
         for where, n in ops.most_common(args.top):
             print(f"   {n:5d}  {where}")
+        for where, n in capture_breakers(fn).items():  # would keep this section out of a CUDA graph
+            print(f"   !! {n} host copy/sync at {where}")
     env.close()
     return 0
 

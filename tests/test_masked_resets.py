@@ -105,27 +105,12 @@ def test_graph_sections_make_no_host_copies(env):
     0-dim tensor (a Python scalar, which PyTorch creates on the host and copies to the GPU), a
     ``nonzero`` or an ``.item()`` (host syncs). The H100 run of 2026-12-13 lost its masked-reset graph
     to such a scalar write (4 ms of eager resets per step)."""
-    import traceback
-
-    from torch.utils._python_dispatch import TorchDispatchMode
-
-    found = []
-
-    class Spy(TorchDispatchMode):
-        def __torch_dispatch__(self, func, types, args=(), kwargs=None):
-            name = str(func)
-            scalar_put = "index_put" in name and isinstance(args[2], torch.Tensor) and args[2].dim() == 0
-            if scalar_put or "nonzero" in name or "_local_scalar_dense" in name:
-                where = [f for f in traceback.extract_stack() if "robot_rl" in f.filename][-1:]
-                found.append((name, [(f.filename.split("robot_rl")[-1], f.lineno) for f in where]))
-            return func(*args, **(kwargs or {}))
+    from robot_rl.utils.op_count import capture_breakers
 
     env.reset()
     env.step(torch.zeros(4, env.num_actions))
-    with Spy():
-        env._post_physics()
-    env._done_buf[[1, 2]] = True  # two worlds finish (set outside the spy: this write is the test's)
-    with Spy():
-        env._reset_masked()
-        env._observe()
+    found = capture_breakers(env._post_physics)
+    env._done_buf[[1, 2]] = True  # two worlds finish (set outside the scan: this write is the test's)
+    found += capture_breakers(env._reset_masked)
+    found += capture_breakers(env._observe)
     assert not found, found

@@ -24,14 +24,15 @@ VIEW_OPS = frozenset({
 
 
 class _Recorder(TorchDispatchMode):
-    def __init__(self, where: bool):
+    def __init__(self, where: bool, keep: Callable[[str, tuple], bool] | None = None):
         super().__init__()
         self.ops: collections.Counter = collections.Counter()
         self.where = where
+        self.keep = keep  # (op name, args) -> record it; None: every kernel-issuing op
 
     def __torch_dispatch__(self, func, types, args=(), kwargs=None):
         name = func.__name__.split(".")[0]
-        if name not in VIEW_OPS:
+        if name not in VIEW_OPS and (self.keep is None or self.keep(name, args)):
             key = name
             if self.where:
                 frames = [f for f in traceback.extract_stack() if "robot_rl" in f.filename and f.filename != __file__]
@@ -47,6 +48,23 @@ def count_ops(fn: Callable[[], object], by_source_line: bool = False) -> collect
     frame with ``by_source_line`` (slow: a stack walk per operation).
     """
     recorder = _Recorder(by_source_line)
+    with recorder:
+        fn()
+    return recorder.ops
+
+
+def _breaks_capture(name: str, args: tuple) -> bool:
+    """An op a CUDA graph capture refuses or that syncs with the host: ``index_put_`` of a 0-dim value
+    (a Python scalar, which PyTorch makes on the host and copies to the GPU), ``nonzero``, ``.item()``."""
+    if name in ("index_put", "index_put_"):
+        return isinstance(args[2], torch.Tensor) and args[2].dim() == 0
+    return name in ("nonzero", "_local_scalar_dense")
+
+
+def capture_breakers(fn: Callable[[], object]) -> collections.Counter:
+    """Run ``fn()`` once and count, by ``file:line``, the ops that would stop it from running inside a
+    CUDA graph (see :func:`_breaks_capture`); found on any device, so CPU tests can guard the GPU."""
+    recorder = _Recorder(True, keep=_breaks_capture)
     with recorder:
         fn()
     return recorder.ops
