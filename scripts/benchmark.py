@@ -7,7 +7,9 @@ synchronisation around each timed region (medians over repeats):
 
 * physics: ``sim.step()`` alone (the CUDA graph of ``decimation`` physics steps + kinematics),
 * env step: ``env.step(random actions)`` (managers, rewards, resets, observations included),
-* PPO: whole rsl-rl iterations (``num_steps_per_env`` env steps with policy inference + update).
+* PPO: whole rsl-rl iterations (``num_steps_per_env`` env steps with policy inference + update),
+  once per ``--update-variants`` entry (agent-only overrides such as ``agent.tf32_matmul=true``),
+  all on the same env so that they differ in the learner alone; one result row per variant.
 
 It also records the largest number of contacts and constraint rows seen in any world (to size
 ``nconmax``/``njmax``), overflow resets, and GPU memory. Prints one table; writes one JSON.
@@ -59,13 +61,49 @@ def _timeit(fn, n: int, repeats: int, device: torch.device) -> float:
     return statistics.median(times)
 
 
-def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int, device: str | None,
-              overrides: list[str]) -> dict:
-    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
-    from robot_rl.training.train import build_runner, resolve_train_cfg
+def _ppo_timings(cfg, env, ppo_iters: int, repeats: int, physics_s: float) -> dict:
+    """Whole rsl-rl iterations and the update alone, with a fresh runner built from ``cfg``."""
+    from robot_rl.training.train import build_runner
 
-    cfg = resolve_train_cfg([], [f"task={task}", f"env.num_envs={num_envs}", "agent.max_iterations=1",
-                                 *([f"device={device}"] if device else []), *overrides])
+    dev = env.device
+    runner = build_runner(cfg, env, run_dir=None)
+    runner.learn(1)  # warm-up: allocations, first update (and compilation, where enabled)
+    _sync(dev)
+    t0 = time.perf_counter()
+    runner.learn(ppo_iters)
+    _sync(dev)
+    iter_s = (time.perf_counter() - t0) / ppo_iters
+    # the update alone, on the rollout left in storage
+    update_s = _timeit(runner.alg.update, 1, max(repeats, 2), dev)
+    n_steps = cfg.agent.num_steps_per_env
+    del runner
+    return {
+        "ppo_iteration_s": iter_s,
+        "ppo_env_steps_per_s": n_steps * env.num_envs / iter_s,
+        "ppo_update_s": update_s,
+        "ppo_floor_s": n_steps * physics_s + update_s,
+        "ppo_vs_floor": (n_steps * physics_s + update_s) / iter_s,
+    }
+
+
+def _check_agent_only(variant: str) -> list[str]:
+    keys = variant.split()
+    bad = [k for k in keys if not k.startswith("agent.")]
+    if bad:
+        raise ValueError(f"--update-variants take agent.* overrides only (the env is shared), got {bad}")
+    return keys
+
+
+def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int, device: str | None,
+              overrides: list[str], update_variants: tuple[str, ...] = ("",)) -> list[dict]:
+    """Measure one env size; one row per update variant (the env figures are shared)."""
+    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
+    from robot_rl.training.train import resolve_train_cfg
+
+    base = [f"task={task}", f"env.num_envs={num_envs}", "agent.max_iterations=1",
+            *([f"device={device}"] if device else []), *overrides]
+    variant_keys = [_check_agent_only(v) for v in update_variants]
+    cfg = resolve_train_cfg([], base)
     t0 = time.perf_counter()
     env = ManagerBasedRLEnv(cfg.env, device=cfg.device)
     build_s = time.perf_counter() - t0
@@ -105,17 +143,9 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
     overflow = float(env._health_counts["overflow"])
     nonfinite = float(env._health_counts["nonfinite"])
 
-    # PPO iterations (collection + update) through rsl-rl
-    runner = build_runner(cfg, env, run_dir=None)
-    runner.learn(1)  # warm-up: allocations, first update
-    _sync(dev)
-    t0 = time.perf_counter()
-    runner.learn(ppo_iters)
-    _sync(dev)
-    iter_s = (time.perf_counter() - t0) / ppo_iters
-    # the update alone, on the rollout left in storage
-    update_s = _timeit(runner.alg.update, 1, max(repeats, 2), dev)
-    n_steps = cfg.agent.num_steps_per_env
+    # PPO iterations (collection + update) through rsl-rl, once per learner variant
+    ppo = [_ppo_timings(resolve_train_cfg([], base + keys), env, ppo_iters, repeats, physics_s)
+           for keys in variant_keys]
 
     out = {
         "task": task,
@@ -133,11 +163,6 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
         "resets_and_rest_ms": (env_s - physics_s - post_s - obs_s) * 1e3,
         "capture_graphs": bool(env._use_graphs),
         "graphs_captured": sorted(k for k, g in env._graphs.items() if g is not None),
-        "ppo_iteration_s": iter_s,
-        "ppo_env_steps_per_s": n_steps * num_envs / iter_s,
-        "ppo_update_s": update_s,
-        "ppo_floor_s": n_steps * physics_s + update_s,
-        "ppo_vs_floor": (n_steps * physics_s + update_s) / iter_s,
         "max_contacts_per_world": max_con,
         "max_penetration_mm": penetration_mm,
         "max_constraints_per_world": max_efc,
@@ -154,10 +179,10 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
     out["host_rss_gb"] = _rss_gb()
     out["host_rss_gb_per_1k_envs"] = out["host_rss_gb"] / (num_envs / 1000)
     env.close()
-    del runner, env
+    del env
     if dev.type == "cuda":
         torch.cuda.empty_cache()
-    return out
+    return [{**out, "agent_variant": v, **t} for v, t in zip(update_variants, ppo)]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -169,6 +194,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ppo-iters", type=int, default=5)
     p.add_argument("--device", default=None)
     p.add_argument("--out", default="benchmark.json")
+    p.add_argument("--update-variants", nargs="+", default=[""], metavar="OVERRIDES",
+                   help="agent-only override strings, one PPO measurement each on the same env; "
+                        "'' is the config as given (e.g. '' 'agent.tf32_matmul=true')")
     p.add_argument("overrides", nargs="*", help="extra key=value config overrides")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s", datefmt="%H:%M:%S")
@@ -178,7 +206,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for n in args.num_envs:
         log.info("benchmarking %s at %d envs", args.task, n)
-        rows.append(bench_one(args.task, n, args.steps, args.repeats, args.ppo_iters, args.device, args.overrides))
+        rows += bench_one(args.task, n, args.steps, args.repeats, args.ppo_iters, args.device, args.overrides,
+                          tuple(args.update_variants))
     meta = {
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
         "device": torch.cuda.get_device_name(0) if torch.cuda.is_available() else platform.processor() or "cpu",
@@ -188,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     Path(args.out).write_text(json.dumps({"meta": meta, "results": rows}, indent=2))
     hdr = (f"{'envs':>6} {'graphs':>6} {'phys ms':>8} {'post ms':>8} {'obs ms':>7} {'env ms':>7} {'env/phys':>9} "
-           f"{'PPO it s':>9} {'upd s':>6} {'PPO k/s':>8} {'floor%':>7} {'maxcon':>7} {'maxefc':>7} {'ovfl':>5}")
+           f"{'PPO it s':>9} {'upd s':>6} {'PPO k/s':>8} {'floor%':>7} {'maxcon':>7} {'maxefc':>7} {'ovfl':>5}  learner")
     print(f"# {meta['device']}  {meta['date']}")
     print(hdr)
     for r in rows:
@@ -196,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['observations_ms']:>7.2f} {r['env_step_ms']:>7.2f} {r['env_vs_physics']:>9.2f} "
               f"{r['ppo_iteration_s']:>9.3f} {r['ppo_update_s']:>6.3f} {r['ppo_env_steps_per_s'] / 1e3:>8.1f} "
               f"{100 * r['ppo_vs_floor']:>6.0f}% {r['max_contacts_per_world']:>7} {r['max_constraints_per_world']:>7} "
-              f"{r['overflow_resets']:>5.0f}")
+              f"{r['overflow_resets']:>5.0f}  {r['agent_variant'] or 'as configured'}")
     return 0
 
 

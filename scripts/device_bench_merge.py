@@ -1,6 +1,7 @@
 """Helper of scripts/device_run.sh: merge one benchmark JSON into a session file, or print its table.
 
-    python scripts/device_bench_merge.py <variant label> <new.json> <session.json>   # prints PPO env steps/s at 4096
+    python scripts/device_bench_merge.py <variant label> <new.json> <session.json>
+        # prints the fastest 4096-env row: "<PPO env steps/s> <its learner overrides>"
     python scripts/device_bench_merge.py --table <session.json>
 """
 
@@ -15,17 +16,21 @@ COLUMNS = ("variant", "num_envs", "physics_step_ms", "physics_in_rollout_ms", "e
            "max_contacts_per_world", "max_penetration_mm", "overflow_resets")
 
 
-def merge(label: str, new_path: str, session_path: str) -> float:
+def merge(label: str, new_path: str, session_path: str) -> tuple[float, str]:
+    """Append the new rows (labelled ``label`` plus their learner overrides); the fastest at 4096."""
     rows = json.load(open(session_path))["results"] if os.path.exists(session_path) else []
     new = json.load(open(new_path))
     for r in new["results"]:
-        r["variant"] = label
+        r["variant"] = " ".join(x for x in (label, r.get("agent_variant", "")) if x)
     rows += new["results"]
     tmp = session_path + ".tmp"
     json.dump({"meta": new["meta"], "results": rows}, open(tmp, "w"), indent=2)
     os.replace(tmp, session_path)
-    at_4096 = [r["ppo_env_steps_per_s"] for r in new["results"] if r["num_envs"] == 4096]
-    return at_4096[0] if at_4096 else 0.0
+    at_4096 = [r for r in new["results"] if r["num_envs"] == 4096]
+    if not at_4096:
+        return 0.0, ""
+    best = max(at_4096, key=lambda r: r["ppo_env_steps_per_s"])
+    return best["ppo_env_steps_per_s"], best.get("agent_variant", "")
 
 
 def table(session_path: str) -> str:
@@ -40,4 +45,5 @@ if __name__ == "__main__":
     if sys.argv[1] == "--table":
         print(table(sys.argv[2]))
     else:
-        print(f"{merge(*sys.argv[1:4]):.0f}")
+        rate, learner = merge(*sys.argv[1:4])
+        print(f"{rate:.0f} {learner}".rstrip())

@@ -2,9 +2,11 @@
 # GPU-machine calls of one session, each a whole experiment that ends before its deadline.
 #
 #   bash scripts/device_run.sh start <call-seconds>
-#       teacher benchmark of three variants at 4096 envs, the fastest one also at 1024 and 8192,
+#       teacher benchmark at 4096 envs with three learners on one env, the fastest also at 8192,
 #       the graph-vs-eager check, then the PLANC pipeline (variant "proposed") with the
-#       fastest variant: the teacher trains until the call's deadline and stops resumably.
+#       fastest learner: the teacher trains until the call's deadline and stops resumably.
+#       SKIP_TRAIN=1 stops after the checks; a later SKIP_BENCH=1 call on the same warm machine
+#       trains with the learner that call picked.
 #   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> <finetune_s>]
 #       the carried pipeline (.device/run/pipeline.tar.part.*, as the last call returned them)
 #       resumes. With teacher_s alone the teacher trains that long more and stays open. With all three, each stage gets its budget and is then
@@ -43,25 +45,21 @@ pack() {  # the pipeline folder with only the last checkpoint of each run, in 15
 
 if [ "$PHASE" = start ]; then
   if [ -z "${SKIP_BENCH:-}" ]; then
-  best=""; best_rate=0
-  # default: masked resets + compiled planner (the CUDA defaults); then two ways at the PPO update
-  # (0.17 s against the device probe's 70 ms): TF32 matmuls, rsl-rl's torch.compile of the models
-  for variant in "default" "agent.tf32_matmul=true" "agent.tf32_matmul=true agent.torch_compile_mode=default"; do
-    ov=$variant; [ "$variant" = default ] && ov=""
-    [ "$(left)" -lt 40 ] && { echo "no time left for variant $variant"; continue; }
-    cap=150; [ -z "$best" ] && [ "$best_rate" = 0 ] && cap=240  # the first run also compiles warp's kernels
-    timeout $(( $(left) < cap ? $(left) - 10 : cap )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 --steps 30 --repeats 3 \
-      --ppo-iters 3 --out $W/bench.json $ov > $W/bench.log 2>&1 || { echo "variant $variant FAILED"; tail -n 15 $W/bench.log; continue; }
-    rate=$(python scripts/device_bench_merge.py "$variant" $W/bench.json "$OUT/bench_teacher.json")
-    echo "variant: $variant -> PPO env steps/s $rate"
-    if python -c "import sys; sys.exit(0 if float('$rate') > float('$best_rate') else 1)"; then best=$ov; best_rate=$rate; fi
-  done
+  # one env with the CUDA defaults (masked resets + compiled planner) and three learners on it, to
+  # get at the PPO update (0.17 s against the device probe's 70 ms): as configured, TF32 matmuls,
+  # TF32 + rsl-rl's torch.compile of the models. The first build also compiles warp's kernels.
+  best=""
+  timeout $(( $(left) < 330 ? $(left) - 10 : 330 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 \
+    --steps 30 --repeats 3 --ppo-iters 3 --out $W/bench.json \
+    --update-variants "" "agent.tf32_matmul=true" "agent.tf32_matmul=true agent.torch_compile_mode=default" > $W/bench.log 2>&1 \
+    && read -r best_rate best <<< "$(python scripts/device_bench_merge.py default $W/bench.json "$OUT/bench_teacher.json")" \
+    && echo "fastest learner: '${best:-as configured}' ($best_rate env steps/s)" \
+    || { echo "4096 benchmark FAILED"; tail -n 15 $W/bench.log; best=""; }
   echo "$best" > "$ENV_VARIANT_FILE"
-  echo "fastest env variant: '${best:-default}' ($best_rate env steps/s)"
-  timeout $(( $(left) < 200 ? $(left) - 10 : 200 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 1024 8192 --steps 30 --repeats 3 \
+  [ "$(left)" -gt 150 ] && timeout $(( $(left) < 160 ? $(left) - 10 : 160 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 8192 --steps 30 --repeats 3 \
     --ppo-iters 3 --out $W/bench.json $best > $W/bench.log 2>&1 \
     && python scripts/device_bench_merge.py "${best:-default}" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
-    || { echo "1024/8192 rows FAILED"; tail -n 15 $W/bench.log; }
+    || { echo "8192 row FAILED or skipped"; tail -n 15 $W/bench.log; }
   if [ -n "${SOLVER_SWEEP:-}" ]; then  # fewer Newton / line-search iterations: speed vs penetration
     for solver in "env.sim.solver_iterations=5 env.sim.ls_iterations=10" "env.sim.solver_iterations=3 env.sim.ls_iterations=6"; do
       [ "$(left)" -lt 120 ] && break
@@ -77,7 +75,7 @@ if [ "$PHASE" = start ]; then
     grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff)"' "$OUT/gpu_check.json" \
       || tail -n 20 $W/gpu_check.log
   fi
-  else best=""; fi
+  else best=$(cat "$ENV_VARIANT_FILE" 2>/dev/null || true); fi  # an earlier bench call's pick, on a warm machine
   [ -n "${SKIP_TRAIN:-}" ] && { cp $W/gpu_check.log "$OUT/" 2>/dev/null; exit 0; }
   train_s=$(( $(left) - 75 ))
   echo "teacher: $train_s s"

@@ -1,0 +1,59 @@
+"""scripts/benchmark.py's learner variants and scripts/device_bench_merge.py's pick, on the CPU."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def rows():
+    bench = _load("benchmark")
+    return bench.bench_one("G1-Stones-Teacher", 2, steps=1, repeats=1, ppo_iters=1, device="cpu", overrides=[],
+                           update_variants=("", "agent.num_steps_per_env=8"))
+
+
+def test_each_learner_variant_is_measured_on_the_shared_env(rows):
+    assert [r["agent_variant"] for r in rows] == ["", "agent.num_steps_per_env=8"]
+    # env figures are measured once and shared
+    assert rows[0]["env_step_ms"] == rows[1]["env_step_ms"] > 0
+    # the variant's own rollout length is what its iteration collected (24 is the teacher's)
+    steps_per_iteration = [r["ppo_env_steps_per_s"] * r["ppo_iteration_s"] / r["num_envs"] for r in rows]
+    assert steps_per_iteration == pytest.approx([24, 8])
+    assert rows[1]["ppo_floor_s"] == pytest.approx(8 * rows[1]["physics_step_ms"] / 1e3 + rows[1]["ppo_update_s"])
+
+
+def test_update_variants_refuse_env_overrides():
+    bench = _load("benchmark")
+    with pytest.raises(ValueError, match="agent"):
+        bench.bench_one("G1-Stones-Teacher", 2, 1, 1, 1, "cpu", [], update_variants=("env.num_envs=4",))
+
+
+def test_merge_labels_rows_and_returns_the_fastest_learner_at_4096(tmp_path):
+    merge = _load("device_bench_merge")
+    base = {"num_envs": 4096, "ppo_env_steps_per_s": 1.0}
+    new = {"meta": {"device": "x"}, "results": [
+        {**base, "agent_variant": "", "ppo_env_steps_per_s": 200e3},
+        {**base, "agent_variant": "agent.tf32_matmul=true", "ppo_env_steps_per_s": 250e3},
+        {**base, "num_envs": 8192, "agent_variant": "agent.x=1", "ppo_env_steps_per_s": 400e3},
+    ]}
+    (tmp_path / "new.json").write_text(json.dumps(new))
+    session = tmp_path / "session.json"
+    rate, learner = merge.merge("env.a=1", str(tmp_path / "new.json"), str(session))
+    assert (rate, learner) == (250e3, "agent.tf32_matmul=true")
+    labels = [r["variant"] for r in json.loads(session.read_text())["results"]]
+    assert labels == ["env.a=1", "env.a=1 agent.tf32_matmul=true", "env.a=1 agent.x=1"]
