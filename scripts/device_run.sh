@@ -16,7 +16,7 @@
 # Everything worth keeping lands in $OUT (8 files at most): bench_teacher.json, gpu_check.json,
 # pipeline.tar.part.* (pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
-# SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also two cheaper solver settings at 4096.
+# SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1 (2): also one (two) cheaper solver settings at 4096.
 # SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
@@ -61,7 +61,9 @@ if [ "$PHASE" = start ]; then
     && python scripts/device_bench_merge.py "${best:-default}" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
     || { echo "8192 row FAILED or skipped"; tail -n 15 $W/bench.log; }
   if [ -n "${SOLVER_SWEEP:-}" ]; then  # fewer Newton / line-search iterations: speed vs penetration
-    for solver in "env.sim.solver_iterations=5 env.sim.ls_iterations=10" "env.sim.solver_iterations=3 env.sim.ls_iterations=6"; do
+    sweep=("env.sim.solver_iterations=5 env.sim.ls_iterations=10" "env.sim.solver_iterations=3 env.sim.ls_iterations=6")
+    [ "$SOLVER_SWEEP" = 1 ] && sweep=("${sweep[0]}")  # SOLVER_SWEEP=2: both settings
+    for solver in "${sweep[@]}"; do
       [ "$(left)" -lt 120 ] && break
       timeout 100 python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 --steps 30 --repeats 3 \
         --ppo-iters 2 --out $W/bench.json $best $solver > $W/bench.log 2>&1 \
