@@ -17,7 +17,7 @@
 # pipeline.tar.part.* (pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1 (2): also one (two) cheaper solver settings at 4096.
-# SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
+# SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
 # (RUN_DIR=<folder> reads them from elsewhere: tests/test_device_run.py).
@@ -56,7 +56,7 @@ if [ "$PHASE" = start ]; then
     && echo "fastest learner: '${best:-as configured}' ($best_rate env steps/s)" \
     || { echo "4096 benchmark FAILED"; tail -n 15 $W/bench.log; best=""; }
   echo "$best" > "$ENV_VARIANT_FILE"
-  [ "$(left)" -gt 150 ] && timeout $(( $(left) < 160 ? $(left) - 10 : 160 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 8192 --steps 30 --repeats 3 \
+  [ -z "${SKIP_8192:-}" ] && [ "$(left)" -gt 150 ] && timeout $(( $(left) < 160 ? $(left) - 10 : 160 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 8192 --steps 30 --repeats 3 \
     --ppo-iters 3 --out $W/bench.json $best > $W/bench.log 2>&1 \
     && python scripts/device_bench_merge.py "${best:-default}" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
     || { echo "8192 row FAILED or skipped"; tail -n 15 $W/bench.log; }
