@@ -144,8 +144,14 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
     nonfinite = float(env._health_counts["nonfinite"])
 
     # PPO iterations (collection + update) through rsl-rl, once per learner variant
-    ppo = [_ppo_timings(resolve_train_cfg([], base + keys), env, ppo_iters, repeats, physics_s)
-           for keys in variant_keys]
+    ppo = []
+    for variant, keys in zip(update_variants, variant_keys):
+        try:
+            ppo.append(_ppo_timings(resolve_train_cfg([], base + keys), env, ppo_iters, repeats, physics_s))
+        except Exception as err:  # noqa: BLE001 - keep the rows measured so far; a broken context ends here
+            log.exception("learner variant %r failed", variant)
+            ppo.append({"error": f"{type(err).__name__}: {err}"})
+            break
 
     out = {
         "task": task,
@@ -178,7 +184,10 @@ def bench_one(task: str, num_envs: int, steps: int, repeats: int, ppo_iters: int
         out["gpu_used_gb_per_1k_envs"] = out["gpu_used_gb"] / (num_envs / 1000)
     out["host_rss_gb"] = _rss_gb()
     out["host_rss_gb_per_1k_envs"] = out["host_rss_gb"] / (num_envs / 1000)
-    env.close()
+    try:
+        env.close()
+    except Exception:  # noqa: BLE001 - after a failed learner the device may be unusable; rows first
+        log.exception("closing the env failed")
     del env
     if dev.type == "cuda":
         torch.cuda.empty_cache()
@@ -221,6 +230,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# {meta['device']}  {meta['date']}")
     print(hdr)
     for r in rows:
+        if "error" in r:
+            print(f"{r['num_envs']:>6}  learner {r['agent_variant'] or 'as configured'} FAILED: {r['error']}")
+            continue
         print(f"{r['num_envs']:>6} {str(r['capture_graphs']):>6} {r['physics_step_ms']:>8.2f} {r['post_physics_ms']:>8.2f} "
               f"{r['observations_ms']:>7.2f} {r['env_step_ms']:>7.2f} {r['env_vs_physics']:>9.2f} "
               f"{r['ppo_iteration_s']:>9.3f} {r['ppo_update_s']:>6.3f} {r['ppo_env_steps_per_s'] / 1e3:>8.1f} "

@@ -26,7 +26,7 @@ def merge(label: str, new_path: str, session_path: str) -> tuple[float, str]:
     tmp = session_path + ".tmp"
     json.dump({"meta": new["meta"], "results": rows}, open(tmp, "w"), indent=2)
     os.replace(tmp, session_path)
-    at_4096 = [r for r in new["results"] if r["num_envs"] == 4096]
+    at_4096 = [r for r in new["results"] if r["num_envs"] == 4096 and "error" not in r]
     if not at_4096:
         return 0.0, ""
     best = max(at_4096, key=lambda r: r["ppo_env_steps_per_s"])

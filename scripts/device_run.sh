@@ -45,13 +45,15 @@ pack() {  # the pipeline folder with only the last checkpoint of each run, in 15
 
 if [ "$PHASE" = start ]; then
   if [ -z "${SKIP_BENCH:-}" ]; then
-  # one env with the CUDA defaults (masked resets + compiled planner) and three learners on it, to
+  # one env with the CUDA defaults (masked resets + compiled planner) and five learners on it, to
   # get at the PPO update (0.17 s against the device probe's 70 ms): as configured, TF32 matmuls,
-  # TF32 + rsl-rl's torch.compile of the models. The first build also compiles warp's kernels.
+  # TF32 + rsl-rl's torch.compile of the models, the CUDA-graphed update (GraphedPPO) without and
+  # with TF32. The first build also compiles warp's kernels.
   best=""
   timeout $(( $(left) < 330 ? $(left) - 10 : 330 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 \
     --steps 30 --repeats 3 --ppo-iters 3 --out $W/bench.json \
-    --update-variants "" "agent.tf32_matmul=true" "agent.tf32_matmul=true agent.torch_compile_mode=default" > $W/bench.log 2>&1 \
+    --update-variants "" "agent.tf32_matmul=true" "agent.tf32_matmul=true agent.torch_compile_mode=default" \
+      "agent.graphed_update=true" "agent.graphed_update=true agent.tf32_matmul=true" > $W/bench.log 2>&1 \
     && read -r best_rate best <<< "$(python scripts/device_bench_merge.py default $W/bench.json "$OUT/bench_teacher.json")" \
     && echo "fastest learner: '${best:-as configured}' ($best_rate env steps/s)" \
     || { echo "4096 benchmark FAILED"; tail -n 15 $W/bench.log; best=""; }
@@ -73,8 +75,12 @@ if [ "$PHASE" = start ]; then
   fi
   python scripts/device_bench_merge.py --table "$OUT/bench_teacher.json"
   [ -z "${SKIP_CHECK:-}" ] && [ "$(left)" -gt 60 ] && timeout $(( $(left) < 100 ? $(left) - 10 : 100 )) python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
+  if [[ "$best" == *graphed_update* ]] && ! python -c "import json,sys; sys.exit(0 if json.load(open('$OUT/gpu_check.json'))['graphed_update']['ok'] else 1)" 2>/dev/null; then
+    best=$(echo "$best" | sed 's/agent.graphed_update=true//'); echo "$best" > "$ENV_VARIANT_FILE"
+    echo "graphed update not confirmed by gpu_check: training without it ('${best:-default}')"
+  fi
   if [ -z "${SKIP_CHECK:-}" ]; then
-    grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff)"' "$OUT/gpu_check.json" \
+    grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff|max_weight_diff|max_weight_change|captured)"' "$OUT/gpu_check.json" \
       || tail -n 20 $W/gpu_check.log
   fi
   else best=$(cat "$ENV_VARIANT_FILE" 2>/dev/null || true); fi  # an earlier bench call's pick, on a warm machine
@@ -96,8 +102,9 @@ env, agent = run["env"], run["agent"]
 flags = [f"env.{k}={str(env[k]).lower()}" for k in ("masked_resets", "compile_reference") if env.get(k) is not None]
 if agent.get("torch_compile_mode"):
     flags.append(f"agent.torch_compile_mode={agent['torch_compile_mode']}")
-if agent.get("tf32_matmul"):
-    flags.append("agent.tf32_matmul=true")
+for key in ("tf32_matmul", "graphed_update"):
+    if agent.get(key):
+        flags.append(f"agent.{key}=true")
 print(" ".join(flags))
 PY
 )

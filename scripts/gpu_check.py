@@ -68,6 +68,19 @@ def rollout(task: str, num_envs: int, steps: int, graphs: bool, seed: int, overr
     return obs_hist, rew_hist, done_hist, graphs_used, forced_reset
 
 
+def graphed_update_check(device: str) -> dict:
+    """GraphedPPO vs rsl-rl's PPO, two updates on the same synthetic rollouts (4096 envs x 24 steps,
+    the teacher's minibatching): on CUDA the 17 minibatches after the warm-up are graph replays."""
+    from robot_rl.training.graphed_ppo_check import compare
+
+    out = compare(device, updates=2, num_envs=4096 if device == "cuda" else 64, steps=24)
+    out.pop("algorithms")
+    # float sums reorder on the GPU: the weights may differ by rounding, far below one update's change
+    out["ok"] = (out["max_weight_diff"] < 1e-3 * out["max_weight_change"]
+                 and (out["graphed"]["captured"] or device != "cuda"))
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--task", default="G1-Stones-Teacher")
@@ -90,13 +103,15 @@ def main(argv=None) -> int:
     rew_diff = max(float((x - y).abs().max()) for x, y in zip(a[1], b[1]))
     done_diff = max(int((x != y).sum()) for x, y in zip(a[2], b[2]))
     first_obs_diff = max(float((a[0][0][g] - b[0][0][g]).abs().max()) for g in a[0][0])
+    update = graphed_update_check("cuda" if torch.cuda.is_available() else "cpu")
     result = {"task": args.task, "overrides": args.overrides, "num_envs": args.num_envs, "steps": args.steps, "graphs": a[3],
               "first_step_obs_max_abs_diff": first_obs_diff, "obs_max_abs_diff": obs_diff,
               "reward_max_abs_diff": rew_diff, "done_mismatches": done_diff,
               "eager_vs_eager_obs_max_abs_diff": eager_drift,
               "forced_reset_graph": a[4], "forced_reset_eager": b[4],
+              "graphed_update": update,
               "ok": bool(a[3]) and first_obs_diff < args.tol and rew_diff < 1.0
-              and bool(a[4].get("ok")) and bool(b[4].get("ok"))}
+              and bool(a[4].get("ok")) and bool(b[4].get("ok")) and update["ok"]}
     with open(args.out, "w") as f:
         json.dump(result, f, indent=2)
     print(json.dumps(result, indent=2))

@@ -115,6 +115,12 @@ class AgentCfg:
     matmuls (10-bit mantissa products, float32 sums). Off by default until measured: the PPO
     update took 0.17 s per iteration on an H100 at 4096 envs, the device probe's 70 ms."""
 
+    graphed_update: bool = False
+    """PPO only: run each minibatch step of the update as one replayed CUDA graph
+    (``robot_rl.training.graphed_ppo.GraphedPPO``: rsl-rl's losses and learning-rate rule, no host
+    reads inside the update; eager and identical on the CPU). Plain MLP PPO on one GPU; off by
+    default until measured on the GPU machine."""
+
 
 def _model_dict(cfg: PolicyCfg, stochastic: bool) -> dict:
     out = {
@@ -141,7 +147,8 @@ def to_rsl_rl(cfg: AgentCfg) -> dict:
     }
     if cfg.runner == "ppo":
         ppo = dict(vars(cfg.ppo))
-        base["algorithm"] = {"class_name": "rsl_rl.algorithms.PPO", **ppo}
+        algorithm = "robot_rl.training.graphed_ppo:GraphedPPO" if cfg.graphed_update else "rsl_rl.algorithms.PPO"
+        base["algorithm"] = {"class_name": algorithm, **ppo}
         base["actor"] = _model_dict(cfg.actor, stochastic=True)
         base["critic"] = _model_dict(cfg.critic, stochastic=False)
     else:

@@ -1,0 +1,212 @@
+"""rsl-rl's PPO with each minibatch step replayed as one CUDA graph.
+
+Why: at 4096 envs x 24 steps the update is 20 minibatch steps of a few hundred small kernels each
+(forward, losses, backward, clipping, Adam), and rsl-rl reads four values back to the host in every
+step (the adaptive learning rate's ``if kl_mean > ...`` and three ``.item()`` for the logged
+losses). The GPU then waits for Python between kernels: the update measured 0.17 s on an H100
+against ~70 ms for the same arithmetic in the device probe (docs/benchmarks.md).
+
+What changes, and what does not. The losses, the clipping, the adaptive learning-rate rule, the
+minibatch order (one ``randperm`` per update, as rsl-rl's generator) and the normaliser update
+are rsl-rl's; ``tests/test_graphed_ppo.py`` checks the weights after an update against
+``rsl_rl.algorithms.PPO.update`` on the same rollout. To make the step capturable:
+
+* the learning rate is a device tensor that the step itself updates with ``torch.where``
+  (Adam with ``capturable=True`` reads it on the device);
+* the three logged losses are summed on the device and read once per update;
+* the step gathers its minibatch from the rollout storage through a static index buffer, so one
+  captured graph serves every minibatch of every update.
+
+On the CPU (and wherever capture is unavailable) the same step runs eagerly: identical results,
+still without the per-step host reads. A capture that fails is logged and the step stays eager,
+never lost. Plain MLP PPO only: recurrent models, RND, symmetry, mixed precision and multi-GPU
+runs are refused with a message that says to turn ``agent.graphed_update`` off.
+"""
+
+from __future__ import annotations
+
+import logging
+from itertools import chain
+
+import torch
+from torch import nn
+
+from rsl_rl.algorithms import PPO
+
+log = logging.getLogger(__name__)
+
+WARMUP_STEPS = 3
+"""Eager minibatch steps (on a side stream) before the capture: autograd, cuBLAS and Adam state are
+created lazily on first use, and a capture must not be the first use (PyTorch's CUDA-graph notes)."""
+
+
+class GraphedPPO(PPO):
+    """``rsl_rl.algorithms.PPO`` whose minibatch step is captured once and replayed (CUDA)."""
+
+    def __init__(self, actor, critic, storage, *args, optimizer: str = "adam", **kwargs) -> None:
+        super().__init__(actor, critic, storage, *args, optimizer=optimizer, **kwargs)
+        unsupported = [name for name, on in (
+            ("a recurrent actor or critic", actor.is_recurrent or critic.is_recurrent),
+            ("RND", self.rnd is not None),
+            ("symmetry augmentation", self.symmetry is not None),
+            ("mixed precision", self.use_mixed_precision),
+            ("multi-GPU training", self.is_multi_gpu),
+            (f"optimizer {optimizer!r} (Adam only)", optimizer != "adam"),
+        ) if on]
+        if unsupported:
+            raise ValueError(f"agent.graphed_update=true does not support {', '.join(unsupported)}; "
+                             "set agent.graphed_update=false for this run")
+        self._cuda = torch.device(self.device).type == "cuda"
+        self._lr = torch.tensor(float(self.learning_rate), device=self.device)
+        # Same parameters and defaults as rsl-rl's Adam; capturable keeps its step counters on the
+        # device and lets it read the tensor learning rate inside the graph.
+        self.optimizer = torch.optim.Adam(chain(self.actor.parameters(), self.critic.parameters()), lr=self._lr,
+                                          capturable=self._cuda, foreach=self._cuda)
+        self._loss_sums = torch.zeros(3, device=self.device)  # value, surrogate, entropy
+        self._graph: torch.cuda.CUDAGraph | None = None
+        self._capture_failed = False
+        self._eager_steps = 0
+        self._bound: tuple | None = None  # storage buffers the step reads, by data pointer
+        self._idx: torch.Tensor | None = None
+        self._advantages: torch.Tensor | None = None
+
+    # ---- the minibatch step -------------------------------------------------------------------
+
+    def _bind(self) -> None:
+        """Flat views of the rollout buffers for the step to gather from; a changed buffer
+        (re-allocated storage) invalidates the captured graph."""
+        st = self.storage
+        obs = st.observations.flatten(0, 1)
+        flat = dict(actions=st.actions.flatten(0, 1), values=st.values.flatten(0, 1),
+                    returns=st.returns.flatten(0, 1), old_log_prob=st.actions_log_prob.flatten(0, 1),
+                    old_params=tuple(p.flatten(0, 1) for p in st.distribution_params))
+        key = (tuple(t.data_ptr() for t in obs.values()), flat["actions"].data_ptr(), flat["values"].data_ptr(),
+               flat["returns"].data_ptr(), flat["old_log_prob"].data_ptr(),
+               tuple(p.data_ptr() for p in flat["old_params"]))
+        batch = flat["actions"].shape[0]
+        mini = batch // self.num_mini_batches
+        if self._bound == key and self._idx is not None and self._idx.numel() == mini:
+            return
+        self._graph, self._eager_steps, self._bound = None, 0, key
+        self._obs, self._flat = obs, flat
+        self._idx = torch.zeros(mini, dtype=torch.long, device=self.device)
+        self._advantages = torch.zeros_like(st.advantages.flatten(0, 1))
+
+    def _step(self) -> None:
+        """One PPO minibatch step on the rows ``self._idx`` of the rollout, host-free."""
+        idx, f = self._idx, self._flat
+        obs = self._obs[idx]
+        actions, old_values, returns = f["actions"][idx], f["values"][idx], f["returns"][idx]
+        old_log_prob = f["old_log_prob"][idx]
+        old_params = tuple(p[idx] for p in f["old_params"])
+        advantages = self._advantages[idx]
+        if self.normalize_advantage_per_mini_batch:
+            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+
+        self.actor(obs, stochastic_output=True)
+        log_prob = self.actor.get_output_log_prob(actions)
+        values = self.critic(obs)
+        params = self.actor.output_distribution_params
+        entropy = self.actor.output_entropy
+
+        if self.desired_kl is not None and self.schedule == "adaptive":
+            with torch.no_grad():  # rsl-rl's rule, as a select on the device instead of an if
+                kl = self.actor.get_kl_divergence(old_params, params).mean()
+                lr = self._lr
+                lower = torch.clamp(lr / 1.5, min=1e-5)
+                higher = torch.clamp(lr * 1.5, max=1e-2)
+                lr.copy_(torch.where(kl > self.desired_kl * 2.0, lower,
+                                     torch.where((kl < self.desired_kl / 2.0) & (kl > 0.0), higher, lr)))
+
+        ratio = torch.exp(log_prob - torch.squeeze(old_log_prob))
+        adv = torch.squeeze(advantages)
+        surrogate_loss = torch.max(-adv * ratio, -adv * torch.clamp(ratio, 1.0 - self.clip_param,
+                                                                  1.0 + self.clip_param)).mean()
+        if self.use_clipped_value_loss:
+            value_clipped = old_values + (values - old_values).clamp(-self.clip_param, self.clip_param)
+            value_loss = torch.max((values - returns).pow(2), (value_clipped - returns).pow(2)).mean()
+        else:
+            value_loss = (returns - values).pow(2).mean()
+        entropy_mean = entropy.mean()
+        loss = surrogate_loss + self.value_loss_coef * value_loss - self.entropy_coef * entropy_mean
+
+        self.optimizer.zero_grad(set_to_none=False)  # gradients stay where the graph wrote them
+        loss.backward()
+        nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
+        nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
+        self.optimizer.step()
+        self._loss_sums += torch.stack([value_loss, surrogate_loss, entropy_mean]).detach()
+
+    def _run_step(self) -> None:
+        """Eager warm-up steps, then (CUDA) one capture, then replays."""
+        if not self._cuda or self._capture_failed:
+            self._step()
+            return
+        if self._graph is not None:
+            self._graph.replay()
+            return
+        side = torch.cuda.Stream()
+        side.wait_stream(torch.cuda.current_stream())
+        if self._eager_steps < WARMUP_STEPS:
+            with torch.cuda.stream(side):
+                self._step()
+            torch.cuda.current_stream().wait_stream(side)
+            self._eager_steps += 1
+            return
+        graph = torch.cuda.CUDAGraph()
+        try:
+            with torch.cuda.graph(graph):
+                self._step()
+        except Exception as err:  # noqa: BLE001 - any capture failure leaves the step eager
+            self._capture_failed = True
+            log.warning("PPO minibatch step could not be captured as a CUDA graph (%s); running it eagerly", err)
+            self._step()
+            return
+        self._graph = graph
+        log.info("PPO minibatch step captured as a CUDA graph")
+        graph.replay()  # the capture recorded this minibatch's work without running it
+
+    # ---- rsl-rl's interface ------------------------------------------------------------------
+
+    def update(self) -> dict[str, float]:
+        """Same contract as ``PPO.update``: optimise on the stored rollout, return the mean losses."""
+        self._bind()
+        self._advantages.copy_(self.storage.advantages.flatten(0, 1))  # re-allocated by compute_returns
+        mini = self._idx.numel()
+        indices = torch.randperm(self.num_mini_batches * mini, device=self.device)  # one per update, as rsl-rl
+        self._loss_sums.zero_()
+        for _ in range(self.num_learning_epochs):
+            for i in range(self.num_mini_batches):
+                self._idx.copy_(indices[i * mini:(i + 1) * mini])
+                self._run_step()
+
+        obs = self.storage.observations.flatten(0, 1)
+        self.actor.update_normalization(obs)
+        self.critic.update_normalization(obs)
+        num_updates = self.num_learning_epochs * self.num_mini_batches
+        *sums, lr = torch.cat([self._loss_sums / num_updates, self._lr.view(1)]).tolist()  # the one host read
+        self.learning_rate = lr
+        self.storage.clear()
+        return {"value": sums[0], "surrogate": sums[1], "entropy": sums[2]}
+
+    def save(self) -> dict:
+        """rsl-rl's checkpoint, with the optimiser state in the portable form plain PPO loads."""
+        saved = super().save()
+        opt = saved["optimizer_state_dict"]
+        opt["param_groups"] = [{**g, "lr": float(g["lr"]), "capturable": False, "foreach": None}
+                               for g in opt["param_groups"]]
+        return saved
+
+    def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
+        """rsl-rl's load; then the learning rate back into its device tensor and Adam's step counters
+        onto the device. The captured graph is dropped: the loaded optimiser state is new memory."""
+        out = super().load(loaded_dict, load_cfg, strict)
+        self._lr.fill_(float(self.learning_rate))
+        self.learning_rate = float(self.learning_rate)
+        for group in self.optimizer.param_groups:
+            group.update(lr=self._lr, capturable=self._cuda, foreach=self._cuda)
+        for state in self.optimizer.state.values():
+            if "step" in state:
+                state["step"] = state["step"].to(device=self.device, dtype=torch.float32)
+        self._graph, self._eager_steps, self._capture_failed = None, 0, False
+        return out

@@ -1,0 +1,79 @@
+"""GraphedPPO against rsl-rl's PPO on one synthetic rollout: the CPU test and the GPU check share it.
+
+Both algorithms start from the same weights, fill their storage through rsl-rl's own ``act`` /
+``process_env_step`` from the same random observations, rewards and dones, and run one update
+from the same seed. On the CPU the results agree to float rounding; on CUDA the graphed run
+replays its captured step for every minibatch after the warm-up, so agreement there also shows
+that each replay read its own minibatch and the current weights.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import torch
+from tensordict import TensorDict
+
+from rsl_rl.algorithms import PPO
+
+from robot_rl.training.agent_cfg import AgentCfg, to_rsl_rl
+from robot_rl.training.graphed_ppo import GraphedPPO
+
+
+def _obs(num_envs: int, gen: torch.Generator, device: str) -> TensorDict:
+    return TensorDict({"policy": torch.randn(num_envs, 7, generator=gen).to(device),
+                       "critic": torch.randn(num_envs, 9, generator=gen).to(device)}, batch_size=[num_envs])
+
+
+def build(graphed: bool, device: str = "cpu", num_envs: int = 16, steps: int = 6, num_actions: int = 5,
+          **ppo_overrides):
+    """A PPO (rsl-rl's, or GraphedPPO) for a synthetic task; the same weights for both (seed 0)."""
+    agent = AgentCfg(num_steps_per_env=steps, graphed_update=graphed)
+    agent.actor.hidden_dims = (32, 16)
+    agent.critic.hidden_dims = (32, 16)
+    agent.obs_groups = {"actor": ["policy"], "critic": ["policy", "critic"]}
+    for k, v in ppo_overrides.items():
+        setattr(agent.ppo, k, v)
+    cfg = to_rsl_rl(agent)
+    cfg["multi_gpu"] = None
+    env = SimpleNamespace(num_envs=num_envs, num_actions=num_actions)
+    torch.manual_seed(0)
+    alg_class = GraphedPPO if graphed else PPO
+    return alg_class.construct_algorithm(_obs(num_envs, torch.Generator().manual_seed(1), device), env, cfg, device)
+
+
+def fill_rollout(alg, seed: int = 2) -> None:
+    """The same rollout for any algorithm built by ``build`` with the same sizes."""
+    st, device = alg.storage, alg.device
+    gen = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed + 1)  # the actions sampled in act()
+    for _ in range(st.num_transitions_per_env):
+        alg.act(_obs(st.num_envs, gen, device))
+        rewards = torch.randn(st.num_envs, generator=gen).to(device)
+        dones = (torch.rand(st.num_envs, generator=gen) < 0.1).float().to(device)
+        alg.process_env_step(_obs(st.num_envs, gen, device), rewards, dones,
+                             {"time_outs": torch.zeros(st.num_envs, device=device)})
+    alg.compute_returns(_obs(st.num_envs, gen, device))
+
+
+def parameters(alg) -> list[torch.Tensor]:
+    return [p.detach().clone() for p in list(alg.actor.parameters()) + list(alg.critic.parameters())]
+
+
+def compare(device: str = "cpu", updates: int = 1, **build_kwargs) -> dict:
+    """Run ``updates`` updates of both algorithms on the same rollouts; their differences."""
+    algs = {name: build(name == "graphed", device, **build_kwargs) for name in ("rsl_rl", "graphed")}
+    start = parameters(algs["rsl_rl"])
+    out = {"device": device, "updates": updates}
+    for name, alg in algs.items():
+        for u in range(updates):
+            fill_rollout(alg, seed=2 + 10 * u)
+            torch.manual_seed(4 + u)  # the minibatch permutation
+            losses = alg.update()
+        out[name] = {"losses": losses, "learning_rate": float(alg.learning_rate),
+                     "captured": getattr(alg, "_graph", None) is not None}
+    ref, ours = parameters(algs["rsl_rl"]), parameters(algs["graphed"])
+    out["max_weight_change"] = max((a - b).abs().max().item() for a, b in zip(ref, start))
+    out["max_weight_diff"] = max((a - b).abs().max().item() for a, b in zip(ref, ours))
+    out["algorithms"] = algs
+    return out

@@ -1,0 +1,64 @@
+"""GraphedPPO against rsl-rl's own PPO.update: same rollout, same seed, same weights after."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+import torch
+
+from robot_rl.training.agent_cfg import AgentCfg
+from robot_rl.training.graphed_ppo_check import build, compare, fill_rollout, parameters
+
+
+@pytest.mark.parametrize("ppo_overrides", [
+    {},  # the teacher's settings: adaptive KL, clipped value loss
+    {"learning_rate": 0.05, "desired_kl": 0.001},  # large steps: the learning rate goes down
+    {"learning_rate": 1e-4, "desired_kl": 0.5},  # tiny steps: it goes up
+    {"normalize_advantage_per_mini_batch": True, "use_clipped_value_loss": False},
+])
+def test_update_matches_rsl_rl_ppo(ppo_overrides):
+    out = compare("cpu", updates=2, **ppo_overrides)
+    ref, ours = out["rsl_rl"], out["graphed"]
+    assert ours["learning_rate"] == pytest.approx(ref["learning_rate"], rel=1e-6)
+    if "desired_kl" in ppo_overrides:  # the adaptive rule was exercised
+        assert ref["learning_rate"] != pytest.approx(ppo_overrides["learning_rate"])
+    for k in ("value", "surrogate", "entropy"):
+        assert ours["losses"][k] == pytest.approx(ref["losses"][k], rel=1e-5, abs=1e-7), k
+    assert out["max_weight_change"] > 1e-4  # the updates moved the weights
+    assert out["max_weight_diff"] < 1e-5
+
+
+def test_checkpoint_round_trips_through_plain_ppo():
+    ours = build(True, learning_rate=0.05, desired_kl=0.001)
+    fill_rollout(ours)
+    ours.update()
+    saved = copy.deepcopy(ours.save())
+    assert isinstance(saved["optimizer_state_dict"]["param_groups"][0]["lr"], float)
+    plain = build(False)
+    plain.load(copy.deepcopy(saved), None, strict=True)  # rsl-rl's own PPO takes the checkpoint
+    assert plain.learning_rate == pytest.approx(ours.learning_rate)
+    back = build(True)
+    back.load(copy.deepcopy(saved), None, strict=True)
+    assert isinstance(back.optimizer.param_groups[0]["lr"], torch.Tensor)
+    assert back._lr.item() == pytest.approx(ours.learning_rate)
+    # both continue identically from the checkpoint
+    after = []
+    for alg in (plain, back):
+        fill_rollout(alg, seed=7)
+        torch.manual_seed(5)
+        alg.update()
+        after.append(parameters(alg))
+    for a, b in zip(*after):
+        torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-6)
+
+
+def test_unsupported_settings_are_refused_with_what_to_do():
+    with pytest.raises(ValueError, match="graphed_update=false"):
+        build(True, use_mixed_precision=True)
+
+
+def test_the_default_agent_uses_rsl_rl_ppo():
+    from robot_rl.training.agent_cfg import to_rsl_rl
+    assert to_rsl_rl(AgentCfg())["algorithm"]["class_name"] == "rsl_rl.algorithms.PPO"
+    assert to_rsl_rl(AgentCfg(graphed_update=True))["algorithm"]["class_name"].endswith("GraphedPPO")
