@@ -62,3 +62,23 @@ def test_the_default_agent_uses_rsl_rl_ppo():
     from robot_rl.training.agent_cfg import to_rsl_rl
     assert to_rsl_rl(AgentCfg())["algorithm"]["class_name"] == "rsl_rl.algorithms.PPO"
     assert to_rsl_rl(AgentCfg(graphed_update=True))["algorithm"]["class_name"].endswith("GraphedPPO")
+
+
+def test_an_update_keeps_every_tensor_the_graph_reads_at_its_address():
+    """The captured step reads weights, normaliser buffers and Adam state by address; rsl-rl's
+    normaliser re-assigns its std buffer, which would leave a graph reading freed memory."""
+    alg = build(True)
+
+    def addresses():
+        tensors = [*alg.actor.parameters(), *alg.critic.parameters(), *alg.actor.buffers(), *alg.critic.buffers(),
+                   *(t for state in alg.optimizer.state.values() for t in state.values()), alg._lr]
+        return [t.data_ptr() for t in tensors]
+
+    fill_rollout(alg)
+    alg.update()  # creates Adam's state
+    before = addresses()
+    std = alg.actor.obs_normalizer._std.clone()
+    fill_rollout(alg, seed=9)
+    alg.update()
+    assert addresses() == before
+    assert not torch.equal(alg.actor.obs_normalizer._std, std)  # the statistics did change, in place

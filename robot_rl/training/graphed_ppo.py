@@ -25,6 +25,7 @@ runs are refused with a message that says to turn ``agent.graphed_update`` off.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 from itertools import chain
 
@@ -38,6 +39,20 @@ log = logging.getLogger(__name__)
 WARMUP_STEPS = 3
 """Eager minibatch steps (on a side stream) before the capture: autograd, cuBLAS and Adam state are
 created lazily on first use, and a capture must not be the first use (PyTorch's CUDA-graph notes)."""
+
+
+@contextlib.contextmanager
+def _buffers_kept_in_place(*modules: nn.Module):
+    """Module buffers that the body re-assigns (rsl-rl's normaliser does ``self._std = sqrt(var)``)
+    are copied back into their original tensors: a captured graph reads those addresses."""
+    before = [(m, name, t) for module in modules for m in module.modules() for name, t in m._buffers.items()
+              if t is not None]
+    yield
+    for m, name, old in before:
+        new = m._buffers[name]
+        if new is not old:
+            old.copy_(new)
+            m._buffers[name] = old
 
 
 class GraphedPPO(PPO):
@@ -181,8 +196,9 @@ class GraphedPPO(PPO):
                 self._run_step()
 
         obs = self.storage.observations.flatten(0, 1)
-        self.actor.update_normalization(obs)
-        self.critic.update_normalization(obs)
+        with _buffers_kept_in_place(self._raw_actor, self._raw_critic):
+            self.actor.update_normalization(obs)
+            self.critic.update_normalization(obs)
         num_updates = self.num_learning_epochs * self.num_mini_batches
         *sums, lr = torch.cat([self._loss_sums / num_updates, self._lr.view(1)]).tolist()  # the one host read
         self.learning_rate = lr
