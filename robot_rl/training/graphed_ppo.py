@@ -118,7 +118,9 @@ class GraphedPPO(PPO):
         if self.normalize_advantage_per_mini_batch:
             advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
 
-        self.actor(obs, stochastic_output=True)
+        # the distribution at the current weights, without drawing the sample rsl-rl's forward draws
+        # and discards (an RNG offset increment, which a capture refuses)
+        self.actor.distribution.update(self.actor.mlp(self.actor.get_latent(obs)))
         log_prob = self.actor.get_output_log_prob(actions)
         values = self.critic(obs)
         params = self.actor.output_distribution_params

@@ -1,13 +1,22 @@
-"""rsl-rl runners with atomic checkpoint writes."""
+"""rsl-rl runners with atomic checkpoint writes and a logger that does not sync every env step."""
 
 from __future__ import annotations
 
 from rsl_rl.runners import DistillationRunner, OnPolicyRunner
 
 from robot_rl.training.checkpoints import atomic_torch_save
+from robot_rl.training.logger import DeviceEpisodeLogger
 
 
-class _AtomicSave:
+class _RobotRlRunner:
+    def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
+        super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        # the same logger, with its per-step episode bookkeeping on the device (robot_rl.training.logger)
+        self.logger = DeviceEpisodeLogger(
+            log_dir=log_dir, cfg=self.cfg, env_cfg=self.env.cfg, num_envs=self.env.num_envs,
+            is_distributed=self.is_distributed, gpu_world_size=self.gpu_world_size,
+            gpu_global_rank=self.gpu_global_rank, device=self.device)
+
     def save(self, path: str, infos: dict | None = None) -> None:
         saved = self.alg.save()
         saved["iter"] = self.current_learning_iteration
@@ -16,9 +25,9 @@ class _AtomicSave:
         self.logger.save_model(path, self.current_learning_iteration)
 
 
-class PPORunner(_AtomicSave, OnPolicyRunner):
-    """OnPolicyRunner whose checkpoints are written atomically."""
+class PPORunner(_RobotRlRunner, OnPolicyRunner):
+    """OnPolicyRunner: checkpoints written atomically, episode bookkeeping on the device."""
 
 
-class BCRunner(_AtomicSave, DistillationRunner):
-    """DistillationRunner whose checkpoints are written atomically."""
+class BCRunner(_RobotRlRunner, DistillationRunner):
+    """DistillationRunner: checkpoints written atomically, episode bookkeeping on the device."""
