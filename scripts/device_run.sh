@@ -14,6 +14,7 @@
 #       runs if time is left.
 #
 # Everything worth keeping lands in $OUT (8 files at most): bench_teacher.json, gpu_check.json,
+# teacher_rollout.txt (continue: the teacher's last checkpoint rolled out, mean action and noisy),
 # pipeline.tar.part.* (pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1 (2): also one (two) cheaper solver settings at 4096.
@@ -115,6 +116,17 @@ PY
     teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \
     distill.agent.max_iterations=100000 distill.agent.save_interval=10 \
     finetune.agent.max_iterations=100000 finetune.agent.save_interval=20 > $W/train.log 2>&1 || rc=$?
+  # does the teacher's MEAN action walk? (distillation clones it; the fourth session's teacher
+  # walked only with its sampling noise): EVAL_ENVS worlds, 12 s, deterministic, then with noise 0.5
+  teacher_ckpt=$(ls -t "$folder"/teacher/*/model_*.pt 2>/dev/null | head -n 1)
+  if [ -n "$teacher_ckpt" ] && [ "$(left)" -gt 150 ]; then
+    for noise in 0 0.5; do
+      echo "== $(basename "$teacher_ckpt"), action noise $noise" >> "$OUT/teacher_rollout.txt"
+      timeout 60 python scripts/rollout_diagnostics.py "$teacher_ckpt" --num-envs $EVAL_ENVS --seconds ${DIAG_S:-12} --noise $noise 2>&1 \
+        | grep -E "^t=|terminations" >> "$OUT/teacher_rollout.txt"
+    done
+    cat "$OUT/teacher_rollout.txt"
+  fi
   last=$(python -c "import json,sys; m=json.load(open('$folder/pipeline.json'))['stages']; \
 print(next((m[s]['final_checkpoint'] for s in ('finetune','distill') if m.get(s,{}).get('status')=='done'), ''))")
   if [ -n "$last" ] && [ "$(left)" -gt 90 ]; then

@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _run(phase_args, work, out, run_dir=None):
-    env = dict(os.environ, SKIP_BENCH="1", NUM_ENVS="2", EVAL_ENVS="2", WORK_DIR=str(work), OUT=str(out),
+    env = dict(os.environ, SKIP_BENCH="1", NUM_ENVS="2", EVAL_ENVS="2", DIAG_S="0.5", WORK_DIR=str(work), OUT=str(out),
                ROBOT_RL_DEVICE="cpu")
     if run_dir is not None:
         env["RUN_DIR"] = str(run_dir)
@@ -47,3 +47,5 @@ def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
     assert all(manifest["stages"][s]["status"] == "done" for s in ("teacher", "distill", "finetune"))
     assert any(n.endswith("eval/table.md") for n in names)  # the Table I evaluation travels in the parts
     assert sum(n.endswith(".pt") and "/finetune/" in n for n in names) == 1  # only the last checkpoint
+    rollout = (tmp_path / "out2" / "teacher_rollout.txt").read_text()
+    assert rollout.count("terminations over") == 2, rollout  # mean action, then with noise
