@@ -17,6 +17,7 @@
 # teacher_rollout.txt (continue: the teacher's last checkpoint rolled out, mean action and noisy),
 # pipeline.tar.part.* (pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
+# EXTRA_OVERRIDES="k=v ...": continue adds them to the run's own flags (e.g. a learner the bench picked).
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1 (2): also one (two) cheaper solver settings at 4096.
 # SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
@@ -109,6 +110,7 @@ for key in ("tf32_matmul", "graphed_update"):
 print(" ".join(flags))
 PY
 )
+  best="$best ${EXTRA_OVERRIDES:-}"  # e.g. the learner an earlier bench picked: "$(cat /root/env_variant.txt)"
   echo "env variant of the run: '${best:-default}'"
   if [ -z "$DISTILL_S" ]; then budgets="teacher.max_time_s=$TEACHER_S"
   else budgets="teacher.budget_s=$TEACHER_S distill.budget_s=$DISTILL_S finetune.budget_s=$FINETUNE_S"; fi

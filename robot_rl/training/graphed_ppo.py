@@ -80,6 +80,7 @@ class GraphedPPO(PPO):
         self._loss_sums = torch.zeros(3, device=self.device)  # value, surrogate, entropy
         self._graph: torch.cuda.CUDAGraph | None = None
         self._capture_failed = False
+        self.capture_error: str | None = None  # why the capture failed (None: not tried, or captured)
         self._eager_steps = 0
         self._bound: tuple | None = None  # storage buffers the step reads, by data pointer
         self._idx: torch.Tensor | None = None
@@ -176,7 +177,16 @@ class GraphedPPO(PPO):
                 self._step()
         except Exception as err:  # noqa: BLE001 - any capture failure leaves the step eager
             self._capture_failed = True
-            log.warning("PPO minibatch step could not be captured as a CUDA graph (%s); running it eagerly", err)
+            self.capture_error = f"{type(err).__name__}: {err}"
+            del graph
+            try:  # a capture that died half-way can leave the CUDA generator unusable for the rollout
+                torch.randn(1, device=self.device)
+            except RuntimeError as rng_err:
+                raise RuntimeError(f"the PPO update's CUDA-graph capture failed ({self.capture_error}) and left "
+                                   f"the random number generator unusable ({rng_err}); set "
+                                   "agent.graphed_update=false") from err
+            log.warning("PPO minibatch step could not be captured as a CUDA graph (%s); running it eagerly",
+                        self.capture_error)
             self._step()
             return
         self._graph = graph
@@ -226,5 +236,5 @@ class GraphedPPO(PPO):
         for state in self.optimizer.state.values():
             if "step" in state:
                 state["step"] = state["step"].to(device=self.device, dtype=torch.float32)
-        self._graph, self._eager_steps, self._capture_failed = None, 0, False
+        self._graph, self._eager_steps, self._capture_failed, self.capture_error = None, 0, False, None
         return out

@@ -71,7 +71,8 @@ def compare(device: str = "cpu", updates: int = 1, **build_kwargs) -> dict:
             torch.manual_seed(4 + u)  # the minibatch permutation
             losses = alg.update()
         out[name] = {"losses": losses, "learning_rate": float(alg.learning_rate),
-                     "captured": getattr(alg, "_graph", None) is not None}
+                     "captured": getattr(alg, "_graph", None) is not None,
+                     "capture_error": getattr(alg, "capture_error", None)}
     ref, ours = parameters(algs["rsl_rl"]), parameters(algs["graphed"])
     out["max_weight_change"] = max((a - b).abs().max().item() for a, b in zip(ref, start))
     out["max_weight_diff"] = max((a - b).abs().max().item() for a, b in zip(ref, ours))

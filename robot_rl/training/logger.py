@@ -24,8 +24,8 @@ class DeviceEpisodeLogger(Logger):
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
+        # per env step since the last flush: (done [num_envs] bool, return sum, length), on the device
         self._pending: list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = []
-        """Per env step since the last flush: (done [num_envs] bool, return sum, length) on the device."""
 
     def process_env_step(self, rewards: torch.Tensor, dones: torch.Tensor, extras: dict,
                          intrinsic_rewards: torch.Tensor | None = None) -> None:
