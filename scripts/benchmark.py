@@ -8,7 +8,8 @@ synchronisation around each timed region (medians over repeats):
 * physics: ``sim.step()`` alone (the CUDA graph of ``decimation`` physics steps + kinematics),
 * env step: ``env.step(random actions)`` (managers, rewards, resets, observations included),
 * PPO: whole rsl-rl iterations (``num_steps_per_env`` env steps with policy inference + update),
-  once per ``--update-variants`` entry (agent-only overrides such as ``agent.tf32_matmul=true``),
+  without a log folder and again with one, as training runs (``ppo_logged_*``), once per
+  ``--update-variants`` entry (agent-only overrides such as ``agent.tf32_matmul=true``),
   all on the same env so that they differ in the learner alone; one result row per variant.
 
 It also records the largest number of contacts and constraint rows seen in any world (to size
@@ -18,11 +19,14 @@ It also records the largest number of contacts and constraint rows seen in any w
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import logging
 import platform
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -77,13 +81,40 @@ def _ppo_timings(cfg, env, ppo_iters: int, repeats: int, physics_s: float) -> di
     update_s = _timeit(runner.alg.update, 1, max(repeats, 2), dev)
     n_steps = cfg.agent.num_steps_per_env
     del runner
+    logged_s = _logged_iteration_s(cfg, env, ppo_iters)
     return {
         "ppo_iteration_s": iter_s,
         "ppo_env_steps_per_s": n_steps * env.num_envs / iter_s,
+        "ppo_logged_iteration_s": logged_s,
+        "ppo_logged_env_steps_per_s": n_steps * env.num_envs / logged_s,
         "ppo_update_s": update_s,
         "ppo_floor_s": n_steps * physics_s + update_s,
         "ppo_vs_floor": (n_steps * physics_s + update_s) / iter_s,
     }
+
+
+def _logged_iteration_s(cfg, env, ppo_iters: int) -> float:
+    """Seconds per iteration as a training run has them: with a log folder, so rsl-rl's logger
+    (episode bookkeeping every env step, tensorboard scalars) and the periodic checkpoint run too.
+    Timed between consecutive per-iteration log calls (median), which leaves out what a run does
+    once (writer set-up, rsl-rl's git state, the final checkpoint)."""
+    from robot_rl.training.train import build_runner
+
+    with tempfile.TemporaryDirectory() as log_dir:
+        runner = build_runner(cfg, env, run_dir=Path(log_dir))
+        stamps: list[float] = []
+        log_iteration = runner.logger.log
+
+        def stamped(*args, **kwargs):
+            log_iteration(*args, **kwargs)
+            _sync(env.device)
+            stamps.append(time.perf_counter())
+
+        runner.logger.log = stamped
+        with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints a block per iteration
+            runner.learn(ppo_iters + 1)
+        del runner
+    return statistics.median(b - a for a, b in zip(stamps, stamps[1:]))
 
 
 def _check_agent_only(variant: str) -> list[str]:
@@ -226,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     Path(args.out).write_text(json.dumps({"meta": meta, "results": rows}, indent=2))
     hdr = (f"{'envs':>6} {'graphs':>6} {'phys ms':>8} {'post ms':>8} {'obs ms':>7} {'env ms':>7} {'env/phys':>9} "
-           f"{'PPO it s':>9} {'upd s':>6} {'PPO k/s':>8} {'floor%':>7} {'maxcon':>7} {'maxefc':>7} {'ovfl':>5}  learner")
+           f"{'PPO it s':>9} {'upd s':>6} {'PPO k/s':>8} {'logged k/s':>10} {'floor%':>7} {'maxcon':>7} {'maxefc':>7} {'ovfl':>5}  learner")
     print(f"# {meta['device']}  {meta['date']}")
     print(hdr)
     for r in rows:
@@ -236,6 +267,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{r['num_envs']:>6} {str(r['capture_graphs']):>6} {r['physics_step_ms']:>8.2f} {r['post_physics_ms']:>8.2f} "
               f"{r['observations_ms']:>7.2f} {r['env_step_ms']:>7.2f} {r['env_vs_physics']:>9.2f} "
               f"{r['ppo_iteration_s']:>9.3f} {r['ppo_update_s']:>6.3f} {r['ppo_env_steps_per_s'] / 1e3:>8.1f} "
+              f"{r['ppo_logged_env_steps_per_s'] / 1e3:>10.1f} "
               f"{100 * r['ppo_vs_floor']:>6.0f}% {r['max_contacts_per_world']:>7} {r['max_constraints_per_world']:>7} "
               f"{r['overflow_resets']:>5.0f}  {r['agent_variant'] or 'as configured'}")
     return 0

@@ -12,7 +12,7 @@ import os
 import sys
 
 COLUMNS = ("variant", "num_envs", "physics_step_ms", "physics_in_rollout_ms", "env_step_ms", "env_vs_physics", "post_physics_ms",
-           "observations_ms", "resets_and_rest_ms", "ppo_iteration_s", "ppo_env_steps_per_s", "ppo_vs_floor",
+           "observations_ms", "resets_and_rest_ms", "ppo_iteration_s", "ppo_env_steps_per_s", "ppo_logged_env_steps_per_s", "ppo_vs_floor",
            "max_contacts_per_world", "max_penetration_mm", "overflow_resets")
 
 

@@ -35,6 +35,10 @@ def test_each_learner_variant_is_measured_on_the_shared_env(rows):
     steps_per_iteration = [r["ppo_env_steps_per_s"] * r["ppo_iteration_s"] / r["num_envs"] for r in rows]
     assert steps_per_iteration == pytest.approx([24, 8])
     assert rows[1]["ppo_floor_s"] == pytest.approx(8 * rows[1]["physics_step_ms"] / 1e3 + rows[1]["ppo_update_s"])
+    # the logged iteration (a training run's: logger, tensorboard) is timed too, per variant
+    assert all(r["ppo_logged_iteration_s"] > 0 for r in rows)
+    logged_steps = [r["ppo_logged_env_steps_per_s"] * r["ppo_logged_iteration_s"] / r["num_envs"] for r in rows]
+    assert logged_steps == pytest.approx([24, 8])
 
 
 def test_update_variants_refuse_env_overrides():
