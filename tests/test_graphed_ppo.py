@@ -82,3 +82,23 @@ def test_an_update_keeps_every_tensor_the_graph_reads_at_its_address():
     alg.update()
     assert addresses() == before
     assert not torch.equal(alg.actor.obs_normalizer._std, std)  # the statistics did change, in place
+
+
+def test_the_step_reads_nothing_back_to_the_host(monkeypatch):
+    """A host read inside the step would break its CUDA-graph capture. The CPU's Adam reads its step
+    counters (CUDA's capturable Adam does not), so the optimiser step is left out here."""
+    from robot_rl.utils.op_count import capture_breakers
+
+    alg = build(True)
+    fill_rollout(alg)
+    alg._bind()
+    alg._advantages.copy_(alg.storage.advantages.flatten(0, 1))
+    alg._idx.copy_(torch.randperm(alg._idx.numel()))
+    alg._step()  # creates the gradients and Adam's state
+    monkeypatch.setattr(alg.optimizer, "step", lambda: None)
+    assert capture_breakers(alg._step) == {}
+    # the detector does see rsl-rl's per-minibatch reads (its adaptive-rate `if` and `.item()`s)
+    plain = build(False)
+    fill_rollout(plain)
+    monkeypatch.setattr(plain.optimizer, "step", lambda: None)
+    assert capture_breakers(plain.update)
