@@ -60,6 +60,11 @@ if [ "$PHASE" = start ]; then
     && echo "fastest learner: '${best:-as configured}' ($best_rate env steps/s)" \
     || { echo "4096 benchmark FAILED"; tail -n 15 $W/bench.log; best=""; }
   echo "$best" > "$ENV_VARIANT_FILE"
+  # the reset graph's course arithmetic compiled (env.compile_resets, off until measured), fastest learner
+  [ "$(left)" -gt 150 ] && timeout 120 python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 --steps 30 --repeats 3 \
+    --ppo-iters 3 --out $W/bench.json $best env.compile_resets=true > $W/bench.log 2>&1 \
+    && python scripts/device_bench_merge.py "env.compile_resets=true ${best}" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
+    || { echo "compile_resets row FAILED or skipped"; tail -n 15 $W/bench.log; }
   [ -z "${SKIP_8192:-}" ] && [ "$(left)" -gt 150 ] && timeout $(( $(left) < 160 ? $(left) - 10 : 160 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 8192 --steps 30 --repeats 3 \
     --ppo-iters 3 --out $W/bench.json $best > $W/bench.log 2>&1 \
     && python scripts/device_bench_merge.py "${best:-default}" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \

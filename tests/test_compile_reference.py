@@ -23,3 +23,25 @@ def test_compiled_planner_update_matches_eager():
             ys.append(torch.cat((env.reference.output.y_des, env.reference.V[:, None]), -1).clone())
         outs.append(torch.stack(ys))
     torch.testing.assert_close(outs[1], outs[0], rtol=1e-4, atol=1e-4)
+
+
+@pytest.mark.slow
+def test_compiled_course_build_matches_eager(monkeypatch):
+    """(On the GPU inductor emits triton; its C++ vectoriser for the CPU miscompiles this function's
+    masked selects, so the CPU check runs it scalar.)"""
+    import torch._inductor.config as inductor_config
+
+    from robot_rl.terrains.config import TerrainConfig
+    from robot_rl.terrains.courses import CourseTable
+
+    monkeypatch.setattr(inductor_config.cpp, "simdlen", 1)
+
+    cfg = TerrainConfig()
+    tables = [CourseTable(cfg, 32, compile_build=c) for c in (False, True)]
+    levels = torch.randint(0, cfg.num_levels, (32,), generator=torch.Generator().manual_seed(1))
+    for difficulty in (None, 0.8):
+        for t in tables:
+            t.generate(None, levels, generator=torch.Generator().manual_seed(2), difficulty=difficulty)
+        for name in ("box_center_w", "box_half_size", "footholds_w", "goal_x", "difficulty"):
+            torch.testing.assert_close(getattr(tables[1], name), getattr(tables[0], name), rtol=1e-6, atol=1e-6)
+        assert torch.equal(tables[1].terrain_type, tables[0].terrain_type)

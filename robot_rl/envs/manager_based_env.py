@@ -101,6 +101,12 @@ class EnvCfg:
     episode_log_every: int = 24
     """With masked resets: steps between two read-outs of the episode statistics (rsl-rl's rollout length)."""
 
+    compile_resets: bool = False
+    """With masked resets on CUDA: ``torch.compile`` the course arithmetic of the reset graph (97 of
+    its 244 ops; the random draws stay eager). Off until measured on the GPU (predicted ~0.25 ms less
+    per env step at 4096 envs); same courses as eager (tests/test_compile_reference.py, slow).
+    Ignored on the CPU, where inductor's C++ vectoriser miscompiles the function's masked selects."""
+
     compile_reference: bool | None = None
     """``torch.compile`` the planner's per-step update (about 800 small ops fused into few kernels).
     None: on for CUDA devices, off on the CPU (where compiling costs more than it saves). Measured on

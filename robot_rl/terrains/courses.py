@@ -38,7 +38,10 @@ class CourseTable:
         difficulty: [N] the ``d`` in [0, 1) the course was drawn with (0 for flat ground).
     """
 
-    def __init__(self, cfg: TerrainConfig, num_envs: int, device: torch.device | str = "cpu"):
+    def __init__(self, cfg: TerrainConfig, num_envs: int, device: torch.device | str = "cpu",
+                 compile_build: bool = False):
+        """``compile_build``: ``torch.compile`` the course arithmetic (``_build_courses``, ~90 small
+        ops on [N, K] tensors) for a table regenerated at one fixed size, as the masked-reset graph does."""
         self.cfg = cfg
         self.num_envs = num_envs
         self.device = torch.device(device)
@@ -54,6 +57,7 @@ class CourseTable:
         self.level = torch.zeros(n, device=self.device, dtype=torch.long)
         weights = torch.tensor(cfg.type_proportions, **f)
         self._type_probs = weights / weights.sum()
+        self._build = torch.compile(self._build_courses, dynamic=False) if compile_build else self._build_courses
 
     @property
     def box_top_z(self) -> torch.Tensor:
@@ -114,13 +118,37 @@ class CourseTable:
         u_tread = torch.rand(n, stair_cols, generator=generator, **f)
         u_riser = torch.rand(n, stair_cols, generator=generator, **f)
 
-        flat_ground = types == TerrainType.FLAT_GROUND
         if difficulty is None:
             d_drawn = (levels.to(torch.float32) + u_level) / cfg.num_levels
         elif isinstance(difficulty, torch.Tensor):
             d_drawn = difficulty.to(**f).expand(n)
         else:  # a fill, not a host-to-device copy: generate() may run inside a captured graph
             d_drawn = torch.full((n,), float(difficulty), **f)
+
+        center, half, footholds, goal_x, d = self._build(types, d_drawn, u_spacing, u_height, u_tread, u_riser)
+        self.box_center_w[env_ids] = center
+        self.box_half_size[env_ids] = half
+        self.footholds_w[env_ids] = footholds
+        self.spawn_pos_w[env_ids] = footholds[:, 0]
+        self.goal_x[env_ids] = goal_x
+        self.terrain_type[env_ids] = types
+        self.level[env_ids] = levels
+        self.difficulty[env_ids] = d
+
+    def _build_courses(self, types: torch.Tensor, d_drawn: torch.Tensor, u_spacing: torch.Tensor,
+                       u_height: torch.Tensor, u_tread: torch.Tensor, u_riser: torch.Tensor):
+        """The courses of ``n`` worlds from their types [n] (long), drawn difficulties [n] and uniform
+        draws (``u_spacing`` [n, S+1], ``u_height`` [n, S], ``u_tread`` / ``u_riser`` [n, S or 1]).
+
+        Pure tensor arithmetic with no random draws and no host reads, so ``torch.compile`` can fuse
+        it (``compile_build``). Returns box centres [n, K, 3], box half sizes [n, K, 3], footholds
+        [n, M, 3], goal x [n] and the difficulty d [n] actually used (0 on flat ground).
+        """
+        cfg = self.cfg
+        n, S = types.shape[0], cfg.num_stones
+        f = dict(device=types.device, dtype=torch.float32)
+        # (terrain types compared as plain ints: torch.compile does not trace a tensor == IntEnum)
+        flat_ground = types == int(TerrainType.FLAT_GROUND)
         d = torch.where(flat_ground, 0.0, d_drawn)
         dc = d[:, None]
 
@@ -129,7 +157,7 @@ class CourseTable:
         x0 = cfg.start_platform_length - cfg.spawn_offset
         stone_x = x0 + torch.cumsum(spacing[:, :S], dim=1)  # [n, S]
         dz = (2.0 * u_height - 1.0) * cfg.height_step_range * dc
-        dz = torch.where((types == TerrainType.HEIGHT_STONES)[:, None], dz, 0.0)
+        dz = torch.where((types == int(TerrainType.HEIGHT_STONES))[:, None], dz, 0.0)
         stone_top = torch.cumsum(dz, dim=1)  # relative to the start platform top
         stone_len = torch.full_like(stone_x, cfg.stone_length)
         end_near_stones = stone_x[:, -1] + spacing[:, S] - cfg.spawn_offset
@@ -137,13 +165,13 @@ class CourseTable:
         # Stairs: contiguous treads, cumulative risers up or down.
         tread = (cfg.stair_tread_min + (cfg.stair_tread_max - cfg.stair_tread_min) * u_tread).expand(n, S)
         riser = (cfg.stair_riser_range * dc * u_riser).expand(n, S)
-        sign = torch.where(types == TerrainType.DOWN_STAIRS, -1.0, 1.0)[:, None]
+        sign = torch.where(types == int(TerrainType.DOWN_STAIRS), -1.0, 1.0)[:, None]
         tread_back = cfg.start_platform_length + torch.cumsum(tread, dim=1)
         stair_x = tread_back - 0.5 * tread
         stair_top = sign * torch.cumsum(riser, dim=1)
         end_near_stairs = tread_back[:, -1]
 
-        stairs = (types == TerrainType.UP_STAIRS) | (types == TerrainType.DOWN_STAIRS)
+        stairs = (types == int(TerrainType.UP_STAIRS)) | (types == int(TerrainType.DOWN_STAIRS))
         sc = stairs[:, None]
         mid_x = torch.where(sc, stair_x, stone_x)
         mid_top = torch.where(sc, stair_top, stone_top)
@@ -175,14 +203,14 @@ class CourseTable:
         half_y[:, 0] = 0.5 * cfg.platform_width
         half_y[:, -1] = 0.5 * cfg.platform_width
         # Stones are slabs; stair treads and platforms are solid down to the floor.
-        solid = torch.zeros(n, cfg.num_boxes, device=self.device, dtype=torch.bool)
+        solid = torch.zeros(n, cfg.num_boxes, device=types.device, dtype=torch.bool)
         solid[:, 0] = True
         solid[:, -1] = True
         solid[:, 1:-1] = sc
         half_z = torch.where(solid, 0.5 * top, 0.5 * cfg.stone_thickness)
 
-        self.box_center_w[env_ids] = torch.stack([center_x, torch.zeros_like(center_x), top - half_z], dim=-1)
-        self.box_half_size[env_ids] = torch.stack([half_x, half_y, half_z], dim=-1)
+        center = torch.stack([center_x, torch.zeros_like(center_x), top - half_z], dim=-1)
+        half = torch.stack([half_x, half_y, half_z], dim=-1)
 
         # Footholds: spawn spot, stone tops, virtual footholds on the end platform.
         j = torch.arange(cfg.num_end_footholds, **f)
@@ -190,9 +218,4 @@ class CourseTable:
         foot_x = torch.cat([torch.full((n, 1), x0, **f), mid_x, end_x], dim=1)
         foot_z = torch.cat([top[:, :-1], top[:, -1:].expand(n, cfg.num_end_footholds)], dim=1)
         footholds = torch.stack([foot_x, torch.zeros_like(foot_x), foot_z], dim=-1)
-        self.footholds_w[env_ids] = footholds
-        self.spawn_pos_w[env_ids] = footholds[:, 0]
-        self.goal_x[env_ids] = mid_x[:, -1] + cfg.goal_distance
-        self.terrain_type[env_ids] = types
-        self.level[env_ids] = levels
-        self.difficulty[env_ids] = d
+        return center, half, footholds, mid_x[:, -1] + cfg.goal_distance, d
