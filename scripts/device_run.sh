@@ -124,10 +124,10 @@ PY
     distill.agent.max_iterations=100000 distill.agent.save_interval=10 \
     finetune.agent.max_iterations=100000 finetune.agent.save_interval=20 > $W/train.log 2>&1 || rc=$?
   # does the teacher's MEAN action walk? (distillation clones it; the fourth session's teacher
-  # walked only with its sampling noise): EVAL_ENVS worlds, 12 s, deterministic, then with noise 0.5
+  # walked only with its sampling noise): EVAL_ENVS worlds, 12 s, deterministic, then with its own std
   teacher_ckpt=$(ls -t "$folder"/teacher/*/model_*.pt 2>/dev/null | head -n 1)
   if [ -n "$teacher_ckpt" ] && [ "$(left)" -gt 150 ]; then
-    for noise in 0 0.5; do
+    for noise in 0 policy; do
       echo "== $(basename "$teacher_ckpt"), action noise $noise" >> "$OUT/teacher_rollout.txt"
       timeout 60 python scripts/rollout_diagnostics.py "$teacher_ckpt" --num-envs $EVAL_ENVS --seconds ${DIAG_S:-12} --noise $noise 2>&1 \
         | grep -E "^t=|terminations" >> "$OUT/teacher_rollout.txt"

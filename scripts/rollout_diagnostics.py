@@ -1,11 +1,11 @@
 """Roll a checkpoint in its own training env and print the planner's tracking errors over time.
 
-    python scripts/rollout_diagnostics.py <model_N.pt or run folder> --noise 0.36 --num-envs 32 --seconds 12
+    python scripts/rollout_diagnostics.py <model_N.pt or run folder> --noise policy --num-envs 32 --seconds 12
 
 Every 2 s: the reference manager's logged |CoM x error|, |swing x error| and CLF ``V`` (as in
 training's ``Reference/*`` scalars), the mean ``l_des``, stance index and episode time; at the end the terminations counted. ``--noise`` adds
-Gaussian noise of that std to the deterministic action, as PPO's sampling does in training (the
-policy's ``Policy/mean_std``). Runs on the CPU by default (``--device``).
+Gaussian noise of that std to the deterministic action, as PPO's sampling does in training
+(``--noise policy``: the checkpoint's own per-action std, logged as ``Policy/mean_std``). Runs on the CPU by default (``--device``).
 """
 
 from __future__ import annotations
@@ -16,10 +16,21 @@ import sys
 import torch
 
 
+def _policy_std(loaded) -> torch.Tensor:
+    """[num_actions] the std the checkpoint's actor samples with (its Gaussian's parameter)."""
+    dist = getattr(loaded.policy, "distribution", None)
+    if dist is None:
+        raise SystemExit(f"{loaded.checkpoint}: the policy has no Gaussian distribution; give --noise a number")
+    if getattr(dist, "std_type", "scalar") == "log":
+        return torch.exp(dist.log_std_param.detach())
+    return dist.std_param.detach().clone()
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("checkpoint")
-    p.add_argument("--noise", type=float, default=0.0, help="std of Gaussian noise added to each action")
+    p.add_argument("--noise", default="0", help="std of Gaussian noise added to each action, or 'policy': "
+                   "the checkpoint's own per-action std (what PPO samples with in training)")
     p.add_argument("--num-envs", type=int, default=32)
     p.add_argument("--seconds", type=float, default=12.0)
     p.add_argument("--device", default="cpu")
@@ -36,6 +47,12 @@ def main(argv=None) -> int:
     if env.reference is None:
         print(f"{loaded.run_cfg.task} has no planner: nothing to diagnose", file=sys.stderr)
         return 2
+    if args.noise == "policy":
+        noise = _policy_std(loaded)
+    else:
+        noise = torch.tensor(float(args.noise))
+    noise = noise.to(args.device)
+    print(f"action noise std: mean {float(noise.mean()):.3f}", flush=True)
     vec = RslRlVecEnv(env)
     obs = vec.get_observations()
     ends = {name: 0 for name in env.termination_manager.values}
@@ -43,7 +60,7 @@ def main(argv=None) -> int:
     with torch.inference_mode():
         for k in range(1, round(args.seconds / env.step_dt) + 1):
             action = loaded.policy(obs)
-            obs, _, _, _ = vec.step(action + args.noise * torch.randn_like(action))
+            obs, _, _, _ = vec.step(action + noise * torch.randn_like(action))
             for name, hit in env.termination_manager.values.items():
                 ends[name] += int(hit.sum())
             if k % every == 0:
