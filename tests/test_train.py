@@ -115,3 +115,21 @@ def test_rollout_storage_pairs_each_action_with_the_observation_it_was_sampled_f
         log_prob = alg.actor.get_output_log_prob(alg.storage.actions[1])
     assert torch.allclose(log_prob.view(-1), alg.storage.actions_log_prob[1].view(-1), atol=1e-5)
     env.close()
+
+
+def test_resume_takes_the_task_and_settings_of_the_run(tmp_path):
+    """`robot-rl train resume=<run>` alone continues that run as it was configured (here a task
+    other than the default and a non-default rollout length); what is given still overrides."""
+    run = train(_cfg(tmp_path, "task=G1-Stones-Baseline"))
+    cfg = resolve_train_cfg([], [f"resume={run}", "agent.max_iterations=3", "device=cpu"])
+    assert cfg.task == "G1-Stones-Baseline" != resolve_train_cfg([], ["device=cpu"]).task
+    assert (cfg.env.num_envs, cfg.agent.num_steps_per_env, cfg.agent.max_iterations) == (4, 4, 3)
+    assert cfg.resume == str(run) and cfg.max_time_s is None
+    assert train(cfg) == run and latest_checkpoint(run).name == "model_2.pt"
+
+
+def test_resume_of_a_folder_without_config_says_what_to_do(tmp_path):
+    run = train(_cfg(tmp_path))
+    (run / "config.yaml").unlink()
+    with pytest.raises(ConfigError, match="no config.yaml"):
+        resolve_train_cfg([], [f"resume={run}", "device=cpu"])

@@ -84,11 +84,16 @@ def _task_from(yaml_layers: list[dict], overrides: list[str]) -> str:
 def resolve_train_cfg(yaml_paths: list[str | Path] = (), overrides: list[str] = ()) -> TrainCfg:
     """Task defaults, then each yaml file, then ``key=value`` overrides; validated.
 
+    With ``resume=<run>`` the run's own ``config.yaml`` comes first (its task, env and agent settings),
+    so a run continues as it was started; what is given here still overrides it.
     On a CPU-only machine ``env.num_envs`` and ``agent.max_iterations`` shrink to a miniature run
-    unless the yaml files or overrides set them.
+    unless the yaml files, the resumed run or overrides set them.
     """
     overrides = list(overrides)
     layers = [load_yaml(p) for p in yaml_paths]
+    resume = next((o.split("=", 1)[1] for o in reversed(overrides) if o.startswith("resume=")), None)
+    if resume not in (None, "", "null", "None", "~"):
+        layers.insert(0, _run_layer(resume))
     task = _task_from(layers, overrides)
     base = {"task": task, "env": to_dict(task_cfg_factory(task)()), "agent": to_dict(agent_cfg_factory(task)())}
     for layer in layers:
@@ -101,6 +106,23 @@ def resolve_train_cfg(yaml_paths: list[str | Path] = (), overrides: list[str] = 
         if "agent.max_iterations" not in explicit:
             cfg.agent.max_iterations = CPU_MAX_ITERATIONS
     return cfg
+
+
+PER_INVOCATION_KEYS = ("resume", "init_checkpoint", "max_time_s", "device")
+"""Keys of a run's saved config that belong to the invocation that wrote it, not to the run."""
+
+
+def _run_layer(resume: str) -> dict:
+    """The resumed run's saved config, less the per-invocation keys."""
+    run_dir = resolve_checkpoint(resume).parent
+    path = run_dir / "config.yaml"
+    if not path.is_file():
+        raise ConfigError(f"resume={resume}: {run_dir} has no config.yaml to continue from; "
+                          "pass task=... (and the run's settings) explicitly")
+    layer = load_yaml(path)
+    for key in PER_INVOCATION_KEYS:
+        layer.pop(key, None)
+    return layer
 
 
 def _flat_keys(layers: list[dict]) -> set[str]:
