@@ -95,9 +95,9 @@ def _ppo_timings(cfg, env, ppo_iters: int, repeats: int, physics_s: float) -> di
 
 def _logged_iteration_s(cfg, env, ppo_iters: int) -> float:
     """Seconds per iteration as a training run has them: with a log folder, so rsl-rl's logger
-    (episode bookkeeping every env step, tensorboard scalars) and the periodic checkpoint run too.
-    Timed between consecutive per-iteration log calls (median), which leaves out what a run does
-    once (writer set-up, rsl-rl's git state, the final checkpoint)."""
+    (episode bookkeeping every env step, tensorboard scalars) run too. Timed between consecutive
+    per-iteration log calls (median), which leaves out what a run does once (writer set-up, rsl-rl's
+    git state, the final checkpoint) and, starting off the save interval, the periodic checkpoint."""
     from robot_rl.training.train import build_runner
 
     with tempfile.TemporaryDirectory() as log_dir:
@@ -111,6 +111,7 @@ def _logged_iteration_s(cfg, env, ppo_iters: int) -> float:
             stamps.append(time.perf_counter())
 
         runner.logger.log = stamped
+        runner.current_learning_iteration = 1  # off the save interval: no checkpoint inside the timing
         with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints a block per iteration
             runner.learn(ppo_iters + 1)
         del runner
