@@ -2,7 +2,8 @@
 # GPU-machine calls of one session, each a whole experiment that ends before its deadline.
 #
 #   bash scripts/device_run.sh start <call-seconds>
-#       teacher benchmark at 4096 envs with three learners on one env, the fastest also at 8192,
+#       teacher benchmark at 4096 envs with five learners on one env, the fastest also with
+#       env.compile_resets and at 8192,
 #       the graph-vs-eager check, then the PLANC pipeline (variant "proposed") with the
 #       fastest learner: the teacher trains until the call's deadline and stops resumably.
 #       SKIP_TRAIN=1 stops after the checks; a later SKIP_BENCH=1 call on the same warm machine
@@ -126,7 +127,8 @@ PY
   # does the teacher's MEAN action walk? (distillation clones it; the fourth session's teacher
   # walked only with its sampling noise): EVAL_ENVS worlds, 12 s, deterministic, then with its own std
   teacher_ckpt=$(ls -t "$folder"/teacher/*/model_*.pt 2>/dev/null | head -n 1)
-  if [ -n "$teacher_ckpt" ] && [ "$(left)" -gt 150 ]; then
+  teacher_open=$(python -c "import json; print(json.load(open('$folder/pipeline.json'))['stages']['teacher']['status'] != 'done')")
+  if [ -n "$teacher_ckpt" ] && [ "$teacher_open" = True ] && [ "$(left)" -gt 150 ]; then
     for noise in 0 policy; do
       echo "== $(basename "$teacher_ckpt"), action noise $noise" >> "$OUT/teacher_rollout.txt"
       timeout 60 python scripts/rollout_diagnostics.py "$teacher_ckpt" --num-envs $EVAL_ENVS --seconds ${DIAG_S:-12} --noise $noise 2>&1 \

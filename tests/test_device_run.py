@@ -14,6 +14,15 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _carry(tmp_path, name, parts):
+    """The returned parts copied into a folder, as the next call carries them."""
+    carried = tmp_path / name
+    carried.mkdir()
+    for p in parts:
+        shutil.copy(p, carried / p.name)
+    return carried
+
+
 def _run(phase_args, work, out, run_dir=None):
     env = dict(os.environ, SKIP_BENCH="1", NUM_ENVS="2", EVAL_ENVS="2", DIAG_S="0.5", WORK_DIR=str(work), OUT=str(out),
                ROBOT_RL_DEVICE="cpu")
@@ -31,12 +40,17 @@ def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
     assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
     parts = sorted((tmp_path / "out1").glob("pipeline.tar.part.*"))
     assert parts and all(p.stat().st_size <= 15 * 2**20 for p in parts)
-    carried = tmp_path / "carry"
-    carried.mkdir()
-    for p in parts:
-        shutil.copy(p, carried / p.name)
-    second = _run(["continue", "400", "2", "2", "2"], tmp_path / "w2", tmp_path / "out2", run_dir=carried)
+    # teacher only: it stays open, and the call rolls its last checkpoint out (mean action, noisy)
+    middle = _run(["continue", "250", "2"], tmp_path / "wm", tmp_path / "outm", run_dir=_carry(tmp_path, "outm0", parts))
+    assert middle.returncode == 0, middle.stdout[-2000:] + middle.stderr[-2000:]
+    rollout = (tmp_path / "outm" / "teacher_rollout.txt").read_text()
+    assert rollout.count("terminations over") == 2, rollout
+    parts = sorted((tmp_path / "outm").glob("pipeline.tar.part.*"))
+    # then every stage closed: distillation, finetune, the Table I evaluation
+    second = _run(["continue", "400", "0", "2", "2"], tmp_path / "w2", tmp_path / "out2",
+                  run_dir=_carry(tmp_path, "carry", parts))
     assert second.returncode == 0, second.stdout[-2000:] + second.stderr[-2000:]
+    assert not (tmp_path / "out2" / "teacher_rollout.txt").exists()  # a closed teacher is not rolled out
     joined = tmp_path / "back.tar"
     with open(joined, "wb") as f:
         for p in sorted((tmp_path / "out2").glob("pipeline.tar.part.*")):
@@ -47,5 +61,3 @@ def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
     assert all(manifest["stages"][s]["status"] == "done" for s in ("teacher", "distill", "finetune"))
     assert any(n.endswith("eval/table.md") for n in names)  # the Table I evaluation travels in the parts
     assert sum(n.endswith(".pt") and "/finetune/" in n for n in names) == 1  # only the last checkpoint
-    rollout = (tmp_path / "out2" / "teacher_rollout.txt").read_text()
-    assert rollout.count("terminations over") == 2, rollout  # mean action, then with noise
