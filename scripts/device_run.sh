@@ -19,6 +19,7 @@
 # pipeline.tar.part.* (pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
 # EXTRA_OVERRIDES="k=v ...": continue adds them to the run's own flags (e.g. a learner the bench picked).
+# ROBOT_RL_COMMIT=<hash>: the commit pipeline.json records per session (the device's tree has no git).
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1 (2): also one (two) cheaper solver settings at 4096.
 # SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120

@@ -1,6 +1,7 @@
 """The three-stage pipeline on the CPU: hand-over of weights, manifest, resume of a killed stage."""
 
 import json
+from pathlib import Path
 
 import torch
 
@@ -32,6 +33,19 @@ def test_pipeline_hands_weights_from_stage_to_stage(tmp_path):
     for k, v in teacher["critic_state_dict"].items():
         assert torch.equal(init["critic_state_dict"][k], v), k
     assert runs["finetune"]["start_checkpoint"] == str(folder / "finetune_init.pt")
+    # provenance of every stage: one session each, on this CPU, from this checkout
+    for r in runs.values():
+        (session,) = r["sessions"]
+        assert session["device"] == "cpu" and session["iterations"] == [0, 1] and session["wall_s"] > 0
+        assert session["num_envs"] == 4 and session["commit"]
+    # the provenance table of scripts/provenance.py
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("provenance", Path(__file__).parents[1] / "scripts" / "provenance.py")
+    provenance = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(provenance)
+    rows = provenance.table(manifest).splitlines()[2:]
+    assert [r.split(" | ")[0] for r in rows] == ["| teacher", "| distill", "| finetune"]
+    assert all(" | done | 1 | " in r and " | cpu | " in r and " | 4 |" in r for r in rows), rows
 
 
 def test_killed_stage_resumes_from_its_last_checkpoint(tmp_path):

@@ -116,6 +116,33 @@ def _record_final(entry: dict, run_dir: str | os.PathLike) -> int:
     return reached
 
 
+def provenance(device: str) -> dict:
+    """Where and from what code a stage ran: the card (or 'cpu') and the commit.
+
+    The commit is ``git rev-parse`` of the checkout robot_rl is imported from, with ``+dirty`` for
+    uncommitted changes; where there is no git (the GPU machine gets a copy of the tree without
+    it) the ``ROBOT_RL_COMMIT`` environment variable is used, else None.
+    """
+    import subprocess
+
+    from robot_rl.sim import resolve_device
+
+    dev = torch.device(resolve_device(device))
+    card = torch.cuda.get_device_name(dev) if dev.type == "cuda" else "cpu"
+    repo = Path(__file__).resolve().parents[2]
+    commit = os.environ.get("ROBOT_RL_COMMIT")
+    try:
+        rev = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, timeout=10)
+        if rev.returncode == 0:
+            dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
+                                   capture_output=True, text=True, timeout=10).stdout.strip()
+            commit = rev.stdout.strip() + ("+dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return {"device": card, "commit": commit}
+
+
 def run_pipeline(cfg: PipelineCfg) -> Path:
     """Run (or continue) all three stages; returns the pipeline folder."""
     if cfg.resume:
@@ -163,8 +190,14 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
         entry["status"] = "running"
         manifest.save()
         log.info("=== stage %s: task %s, %d iterations ===", stage, stage_cfg.task, stage_cfg.agent.max_iterations)
+        from_iteration, started, t0 = entry.get("iterations", 0), time.strftime("%Y-%m-%d %H:%M:%S"), time.monotonic()
         run_dir = train(stage_cfg, on_run_dir=lambda d, e=entry: (e.__setitem__("run_dir", str(d)), manifest.save()))
         reached = _record_final(entry, run_dir)
+        # one record per invocation that trained this stage: a table's provenance (card, commit,
+        # date, iterations, wall time) is the sum of these
+        entry.setdefault("sessions", []).append({
+            "started": started, "wall_s": round(time.monotonic() - t0, 1), "iterations": [from_iteration, reached],
+            "num_envs": stage_cfg.env.num_envs, **provenance(stage_cfg.device)})
         if reached >= stage_cfg.agent.max_iterations:
             entry["status"], entry["closed_by"] = "done", "max_iterations"
         elif budget is not None:
