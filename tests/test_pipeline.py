@@ -6,7 +6,7 @@ from pathlib import Path
 import torch
 
 from robot_rl.training.checkpoints import latest_checkpoint
-from robot_rl.training.pipeline import PipelineCfg, run_pipeline
+from robot_rl.training.pipeline import PipelineCfg, manifest_of, run_pipeline
 
 COMMON = ["device=cpu", "env.num_envs=4", "agent.max_iterations=1", "agent.num_steps_per_env=4",
           "agent.save_interval=1"]
@@ -38,6 +38,8 @@ def test_pipeline_hands_weights_from_stage_to_stage(tmp_path):
         (session,) = r["sessions"]
         assert session["device"] == "cpu" and session["iterations"] == [0, 1] and session["wall_s"] > 0
         assert session["num_envs"] == 4 and session["commit"]
+    # a stage's checkpoint finds its pipeline's manifest (evaluate records it per column)
+    assert manifest_of(ckpts["finetune"]) == manifest
     # the provenance table of scripts/provenance.py
     import importlib.util
     spec = importlib.util.spec_from_file_location("provenance", Path(__file__).parents[1] / "scripts" / "provenance.py")

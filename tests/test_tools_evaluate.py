@@ -75,6 +75,10 @@ def test_evaluate_writes_the_table_with_all_rows(run_dir, tmp_path):
         assert sum(detail["outcomes"].values()) == detail["num_envs"] == 2  # one ending per world
         assert 0.0 <= detail["success_rate"] <= 1.0
     assert not res["plots"]  # no planner in this task: no tracking plot
+    # provenance: which checkpoint and iteration made the column, where the evaluation ran
+    prov = data["settings"]["provenance"]["baseline"]
+    assert prov["checkpoint"].endswith(".pt") and prov["iteration"] >= 0 and prov["pipeline_stages"] is None
+    assert data["settings"]["evaluated_on"]["device"] == "cpu"
 
 
 def test_each_world_counts_its_first_episode_once(run_dir, tmp_path):

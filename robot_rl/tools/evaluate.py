@@ -44,6 +44,7 @@ from robot_rl.tools.loading import (
     parse_terrain,
 )
 from robot_rl.tools.reference_view import COM_X, SWING_X, reference_signals
+from robot_rl.training.pipeline import manifest_of, provenance
 
 log = logging.getLogger(__name__)
 
@@ -301,9 +302,12 @@ def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[Eval
     labels = [label for label, _ in checkpoints]
     if len(set(labels)) != len(labels):
         raise ConfigError(f"labels must be unique, got {labels}")
-    results, plots_written = [], []
+    results, plots_written, provenance_of = [], [], {}
     for label, path in checkpoints:
         loaded = load_policy(path, dev, label=label, overrides=overrides)
+        manifest = manifest_of(loaded.checkpoint)
+        provenance_of[label] = {"checkpoint": str(loaded.checkpoint), "iteration": loaded.iteration,
+                                "pipeline_stages": manifest["stages"] if manifest else None}
         for case in cases:
             res = evaluate_case(loaded, case, num_envs, dev, lin_vel_x=lin_vel_x, max_time_s=max_time_s,
                                 randomization=randomization, seed=seed)
@@ -317,7 +321,8 @@ def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[Eval
     settings = {"num_envs": num_envs, "device": dev, "lin_vel_x": lin_vel_x, "max_time_s": max_time_s,
                 "randomization": randomization, "seed": seed, "overrides": list(overrides),
                 "cases": [asdict(c) for c in cases], "checkpoints": {lab: str(p) for lab, p in checkpoints},
-                "plots": plots_written}
+                "plots": plots_written, "evaluated_on": provenance(dev),
+                "provenance": provenance_of}  # what trained each column: stages, sessions, cards, commits
     paths = write_tables(results, [c.row for c in cases], labels, out_dir, settings)
     return {"paths": paths, "results": results, "plots": plots_written}
 

@@ -143,6 +143,15 @@ def provenance(device: str) -> dict:
     return {"device": card, "commit": commit}
 
 
+def manifest_of(path: str | os.PathLike) -> dict | None:
+    """The ``pipeline.json`` of the pipeline a checkpoint or run folder belongs to (None if none)."""
+    for parent in list(Path(path).resolve().parents)[:4]:
+        manifest = parent / "pipeline.json"
+        if manifest.is_file():
+            return json.loads(manifest.read_text())
+    return None
+
+
 def run_pipeline(cfg: PipelineCfg) -> Path:
     """Run (or continue) all three stages; returns the pipeline folder."""
     if cfg.resume:
