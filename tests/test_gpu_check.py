@@ -28,3 +28,11 @@ def test_forced_reset_puts_the_pushed_worlds_back_at_spawn(gpu_check, resets):
     assert len(obs) == 12 and obs[0]["policy"].shape[0] == 4  # the pushed worlds are left out
     assert graphs == []  # nothing is captured on the CPU
     assert not any(d.any() for d in done[:10])  # no other world ended before the push
+
+
+def test_graphed_update_check_passes_on_the_cpu(gpu_check):
+    """The device's GraphedPPO-vs-rsl-rl comparison, run eagerly: it must pass here before it is
+    asked to judge a capture on the GPU."""
+    out = gpu_check.graphed_update_check("cpu")
+    assert out["ok"], out
+    assert out["max_weight_change"] > 1e-4 and out["graphed"]["capture_error"] is None
