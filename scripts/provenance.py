@@ -14,7 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-STAGES = ("teacher", "distill", "finetune")
+from robot_rl.training.pipeline import STAGES
 
 
 def table(manifest: dict) -> str:
@@ -46,7 +46,8 @@ def main(argv=None) -> int:
     if not path.is_file():
         print(f"{args.pipeline} is not a pipeline folder (no pipeline.json)", file=sys.stderr)
         return 2
-    text = f"Variant `{json.loads(path.read_text()).get('variant')}`, from `{path}`:\n\n" + table(json.loads(path.read_text()))
+    manifest = json.loads(path.read_text())
+    text = f"Variant `{manifest.get('variant')}`, from `{path}`:\n\n" + table(manifest)
     print(text, end="")
     if args.out:
         Path(args.out).write_text(text)

@@ -19,7 +19,8 @@ are rsl-rl's; ``tests/test_graphed_ppo.py`` checks the weights after an update a
 
 On the CPU (and wherever capture is unavailable) the same step runs eagerly: identical results,
 still without the per-step host reads. A capture that fails is logged and the step stays eager,
-never lost. Plain MLP PPO only: recurrent models, RND, symmetry, mixed precision and multi-GPU
+unless it left the CUDA random generator unusable (the rollout samples with it): then it stops
+with an error that says to turn ``agent.graphed_update`` off. Plain MLP PPO only: recurrent models, RND, symmetry, mixed precision and multi-GPU
 runs are refused with a message that says to turn ``agent.graphed_update`` off.
 """
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +25,7 @@ from typing import Literal
 
 import torch
 
+from robot_rl.sim import resolve_device
 from robot_rl.training.checkpoints import atomic_torch_save, checkpoint_iteration, latest_checkpoint
 from robot_rl.training.train import TrainCfg, resolve_train_cfg, train
 
@@ -123,10 +125,6 @@ def provenance(device: str) -> dict:
     uncommitted changes; where there is no git (the GPU machine gets a copy of the tree without
     it) the ``ROBOT_RL_COMMIT`` environment variable is used, else None.
     """
-    import subprocess
-
-    from robot_rl.sim import resolve_device
-
     dev = torch.device(resolve_device(device))
     card = torch.cuda.get_device_name(dev) if dev.type == "cuda" else "cpu"
     repo = Path(__file__).resolve().parents[2]

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import torch
 
-from robot_rl.config import ConfigError, apply_overrides, from_dict, load_yaml, merge, save_yaml, to_dict
+from robot_rl.config import (ConfigError, apply_overrides, from_dict, load_yaml, merge, parse_yaml_value,
+                             save_yaml, to_dict)
 from robot_rl.envs.manager_based_env import EnvCfg, ManagerBasedRLEnv
 from robot_rl.envs.tasks import agent_cfg_factory, task_cfg_factory, task_names
 from robot_rl.envs.vecenv import RslRlVecEnv
@@ -91,9 +92,10 @@ def resolve_train_cfg(yaml_paths: list[str | Path] = (), overrides: list[str] = 
     """
     overrides = list(overrides)
     layers = [load_yaml(p) for p in yaml_paths]
-    resume = next((o.split("=", 1)[1] for o in reversed(overrides) if o.startswith("resume=")), None)
-    if resume not in (None, "", "null", "None", "~"):
-        layers.insert(0, _run_layer(resume))
+    resume = next((parse_yaml_value(o.split("=", 1)[1]) for o in reversed(overrides) if o.startswith("resume=")),
+                  None)
+    if resume is not None:
+        layers.insert(0, _run_layer(str(resume)))
     task = _task_from(layers, overrides)
     base = {"task": task, "env": to_dict(task_cfg_factory(task)()), "agent": to_dict(agent_cfg_factory(task)())}
     for layer in layers:

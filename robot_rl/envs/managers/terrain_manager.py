@@ -52,8 +52,7 @@ class TerrainManager:
         self.writer = StoneWriter(env.sim.mj_model, env.sim.wp_model, env.sim.wp_data, cfg)
         self.scanner = HeightScanner(cfg.height_scan, dev)
         # masked resets draw every world here, then merge (at one fixed size: compilable)
-        compile_build = bool(getattr(env.cfg, "compile_resets", False)) and torch.device(dev).type == "cuda"
-        self._scratch = CourseTable(cfg, n, dev, compile_build=compile_build)
+        self._scratch = CourseTable(cfg, n, dev, compile_build=env.cfg.compile_resets and dev.type == "cuda")
         self.generator = torch.Generator(device=dev)
         self.generator.manual_seed(env.seed + 17)
 
