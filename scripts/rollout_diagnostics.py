@@ -1,9 +1,14 @@
 """Roll a checkpoint in its own training env and print the planner's tracking errors over time.
 
     python scripts/rollout_diagnostics.py <model_N.pt or run folder> --noise policy --num-envs 32 --seconds 12
+    python scripts/rollout_diagnostics.py <checkpoint> env.sim.solver_iterations=5 env.sim.ls_iterations=10
+
 
 Every 2 s: the reference manager's logged |CoM x error|, |swing x error| and CLF ``V`` (as in
-training's ``Reference/*`` scalars), the mean ``l_des``, stance index and episode time; at the end the terminations counted. ``--noise`` adds
+training's ``Reference/*`` scalars), the mean ``l_des``, stance index, episode time and the deepest
+contact penetration of the window; at the end the terminations counted. ``key=value`` arguments
+override the checkpoint's run config (e.g. solver settings, to see their effect on a walking
+policy's contacts). ``--noise`` adds
 Gaussian noise of that std to the deterministic action, as PPO's sampling does in training
 (``--noise policy``: the checkpoint's own per-action std, logged as ``Policy/mean_std``). Runs on the CPU by default (``--device``).
 """
@@ -35,6 +40,7 @@ def main(argv=None) -> int:
     p.add_argument("--seconds", type=float, default=12.0)
     p.add_argument("--device", default="cpu")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("overrides", nargs="*", help="key=value changes to the checkpoint's run config")
     args = p.parse_args(argv)
     from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
     from robot_rl.envs.vecenv import RslRlVecEnv
@@ -42,7 +48,7 @@ def main(argv=None) -> int:
 
     torch.manual_seed(args.seed)
     loaded = load_policy(args.checkpoint, args.device,
-                         overrides=[f"env.num_envs={args.num_envs}", "env.compile_reference=false"])
+                         overrides=[f"env.num_envs={args.num_envs}", "env.compile_reference=false", *args.overrides])
     env = ManagerBasedRLEnv(loaded.run_cfg.env, device=args.device)
     if env.reference is None:
         print(f"{loaded.run_cfg.task} has no planner: nothing to diagnose", file=sys.stderr)
@@ -57,12 +63,14 @@ def main(argv=None) -> int:
     obs = vec.get_observations()
     ends = {name: 0 for name in env.termination_manager.values}
     every = max(1, round(2.0 / env.step_dt))
+    deepest = 0.0  # [m] over the current 2 s window
     with torch.inference_mode():
         for k in range(1, round(args.seconds / env.step_dt) + 1):
             action = loaded.policy(obs)
             obs, _, _, _ = vec.step(action + noise * torch.randn_like(action))
             for name, hit in env.termination_manager.values.items():
                 ends[name] += int(hit.sum())
+            deepest = max(deepest, env.sim.max_penetration())
             if k % every == 0:
                 ref = env.reference
                 logged = ref.log()  # the training log's Reference/* figures of this step
@@ -70,7 +78,8 @@ def main(argv=None) -> int:
                       f"|swing_x err| {logged['Reference/swing_x_error']:.3f} m  "
                       f"l_des {ref.output.l_des.mean():.3f} m  V {logged['Reference/V']:.1f}  "
                       f"stance index {ref.output.stance_index.float().mean():.2f}  "
-                      f"episode {env.episode_time_s.mean():.1f} s", flush=True)
+                      f"episode {env.episode_time_s.mean():.1f} s  penetration {1e3 * deepest:.1f} mm", flush=True)
+                deepest = 0.0
     print(f"terminations over {args.seconds:g} s of {args.num_envs} worlds: "
           + ", ".join(f"{k} {v}" for k, v in ends.items() if v))
     return 0

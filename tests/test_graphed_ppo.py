@@ -58,10 +58,18 @@ def test_unsupported_settings_are_refused_with_what_to_do():
         build(True, use_mixed_precision=True)
 
 
-def test_the_default_agent_uses_rsl_rl_ppo():
-    from robot_rl.training.agent_cfg import to_rsl_rl
-    assert to_rsl_rl(AgentCfg())["algorithm"]["class_name"] == "rsl_rl.algorithms.PPO"
-    assert to_rsl_rl(AgentCfg(graphed_update=True))["algorithm"]["class_name"].endswith("GraphedPPO")
+def test_graphed_update_is_on_only_for_single_process_ppo_on_cuda():
+    from robot_rl.training.agent_cfg import resolve_auto_flags, to_rsl_rl
+
+    def algorithm(cfg, device, world_size=1):
+        return to_rsl_rl(resolve_auto_flags(cfg, device, world_size))["algorithm"]["class_name"]
+
+    assert algorithm(AgentCfg(), "cpu") == "rsl_rl.algorithms.PPO"
+    assert algorithm(AgentCfg(), "cuda:0").endswith("GraphedPPO")
+    assert algorithm(AgentCfg(), "cuda:0", world_size=2) == "rsl_rl.algorithms.PPO"
+    assert algorithm(AgentCfg(graphed_update=False), "cuda:0") == "rsl_rl.algorithms.PPO"
+    assert algorithm(AgentCfg(graphed_update=True), "cpu").endswith("GraphedPPO")  # explicit wins
+    assert algorithm(AgentCfg(runner="distillation"), "cuda:0") == "rsl_rl.algorithms.Distillation"
 
 
 def test_an_update_keeps_every_tensor_the_graph_reads_at_its_address():

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 
@@ -109,17 +109,29 @@ class AgentCfg:
     init_at_random_ep_len: bool = False
     """Start episodes at random lengths (spreads resets over time)."""
 
-    tf32_matmul: bool = False
+    tf32_matmul: bool = True
     """On CUDA, let float32 matrix products use TF32 tensor cores (``torch.backends.cuda.matmul.
     allow_tf32``): the policy, critic and update, and, the flag being process-wide, the env's few
-    matmuls (10-bit mantissa products, float32 sums). Off by default until measured: the PPO
-    update took 0.17 s per iteration on an H100 at 4096 envs, the device probe's 70 ms."""
+    matmuls (10-bit mantissa products, float32 sums). Measured on an H100 at 4096 envs (fifth
+    session, docs/benchmarks.md): with the graphed update 321 k -> 347 k env steps/s; alone, no
+    gain. The session-5 teacher trained 1770 of its iterations with it. No effect on the CPU."""
 
-    graphed_update: bool = False
+    graphed_update: bool | None = None
     """PPO only: run each minibatch step of the update as one replayed CUDA graph
     (``robot_rl.training.graphed_ppo.GraphedPPO``: rsl-rl's losses and learning-rate rule, no host
-    reads inside the update; eager and identical on the CPU). Plain MLP PPO on one GPU; off by
-    default until measured on the GPU machine."""
+    reads inside the update; eager and identical on the CPU). None (auto): on for PPO on one CUDA
+    device, off on the CPU and for multi-GPU runs (which it does not support). Measured on an H100
+    at 4096 envs: update 0.133 -> 0.041 s, iteration 279 k -> 321 k env steps/s, weights within
+    3e-6 of rsl-rl's update (``scripts/gpu_check.py``)."""
+
+
+def resolve_auto_flags(cfg: AgentCfg, device: str, world_size: int = 1) -> AgentCfg:
+    """``cfg`` with its auto (None) switches decided for a run on ``device`` over ``world_size``
+    processes: ``graphed_update`` on for single-process PPO on CUDA."""
+    if cfg.graphed_update is not None:
+        return cfg
+    on = cfg.runner == "ppo" and str(device).startswith("cuda") and world_size == 1
+    return replace(cfg, graphed_update=on)
 
 
 def _model_dict(cfg: PolicyCfg, stochastic: bool) -> dict:

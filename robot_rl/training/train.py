@@ -21,7 +21,7 @@ from robot_rl.envs.manager_based_env import EnvCfg, ManagerBasedRLEnv
 from robot_rl.envs.tasks import agent_cfg_factory, task_cfg_factory, task_names
 from robot_rl.envs.vecenv import RslRlVecEnv
 from robot_rl.sim import resolve_device
-from robot_rl.training.agent_cfg import AgentCfg, to_rsl_rl
+from robot_rl.training.agent_cfg import AgentCfg, resolve_auto_flags, to_rsl_rl
 from robot_rl.training.checkpoints import resolve_checkpoint
 from robot_rl.training.distributed import configure_for_rank
 from robot_rl.training.runners import BCRunner, PPORunner
@@ -157,7 +157,9 @@ def build_runner(cfg: TrainCfg, env: ManagerBasedRLEnv, run_dir: Path | None):
         torch.backends.cuda.matmul.allow_tf32 = cfg.agent.tf32_matmul
         torch.backends.cudnn.allow_tf32 = cfg.agent.tf32_matmul
     vec = RslRlVecEnv(env)
-    rsl_cfg = to_rsl_rl(cfg.agent)
+    # auto switches (None) decided for this device; WORLD_SIZE is what torchrun and rsl-rl read
+    agent = resolve_auto_flags(cfg.agent, str(env.device), int(os.environ.get("WORLD_SIZE", "1")))
+    rsl_cfg = to_rsl_rl(agent)
     rsl_cfg["seed"] = cfg.seed
     runner_cls = PPORunner if cfg.agent.runner == "ppo" else BCRunner
     return runner_cls(vec, rsl_cfg, log_dir=str(run_dir) if run_dir else None, device=str(env.device))
