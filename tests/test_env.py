@@ -143,3 +143,22 @@ def test_terrain_log_has_a_level_distribution(env):
     assert sum(fracs) == pytest.approx(1.0)
     levels = env.terrain.levels_now()
     assert fracs[int(levels[0])] >= 1 / env.num_envs
+
+
+def test_a_diverged_world_is_reset_and_kept_out_of_the_episode_figures(env):
+    """A finite but exploding world (|qvel| above sim.max_abs_qvel) is broken like a NaN one: reset,
+    counted in Health/*, and not averaged into the episode means (it once logged -34 m per episode)."""
+    env.reset()
+    before = float(env._health_counts["nonfinite"])
+    env.sim.data.qpos[1, 0] -= 50.0   # world 1 flung 50 m backwards ...
+    env.sim.data.qvel[1, 0] = 5.0e3   # ... at 5 km/s: finite, diverged
+    env.sim.data.qpos[2, 1] = 1.0     # world 2 leaves the lane: an ordinary termination
+    env.sim.forward_kinematics()
+    _, rew, done, extras = env.step(torch.zeros(4, env.num_actions))
+    assert done.tolist() == [False, True, True, False]
+    assert float(env._health_counts["nonfinite"]) == before + 1
+    assert float(rew[1]) == 0.0
+    log = extras["log"]
+    # only world 2's episode is in the means: off the lane, not stalled, and not 50 m back
+    assert float(log["Episode_Termination/off_course_lateral"]) == pytest.approx(1.0)
+    assert abs(float(log["Episode/distance_m"])) < 1.0

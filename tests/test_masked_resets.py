@@ -114,3 +114,19 @@ def test_graph_sections_make_no_host_copies(env):
     found += capture_breakers(env._reset_masked)
     found += capture_breakers(env._observe)
     assert not found, found
+
+
+def test_a_nan_world_is_reset_but_not_averaged_into_the_episode_statistics(env):
+    env.reset()
+    env._episode_stats.emit()
+    env._steps_since_log = 0
+    env.sim.data.qvel[0, :] = float("nan")  # broken
+    env.sim.data.qpos[2, 1] = 1.0           # an ordinary termination
+    env.sim.forward_kinematics()
+    _, _, done, _ = env.step(torch.zeros(4, env.num_actions))
+    assert done[[0, 2]].all()
+    _, _, _, extras = env.step(torch.zeros(4, env.num_actions))
+    log = extras["log"]
+    assert float(log["Episode/count"]) == pytest.approx(1.0)
+    assert all(bool(torch.isfinite(v)) for k, v in log.items() if k.startswith("Episode"))
+    assert float(log["Health/nonfinite_resets"]) >= 1

@@ -167,6 +167,7 @@ class ManagerBasedRLEnv:
         self.reset()
         self._reward_buf = torch.zeros(n, device=dev)
         self._done_buf = torch.zeros(n, dtype=torch.bool, device=dev)
+        self._broken_buf = torch.zeros(n, dtype=torch.bool, device=dev)  # overflow / non-finite / diverged
         self._time_out_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self._use_graphs = cfg.capture_graphs and dev.type == "cuda"
         self._episode_stats = EpisodeStats(dev)
@@ -216,7 +217,12 @@ class ManagerBasedRLEnv:
         if reset_ids.numel() > 0:
             self.robot.invalidate()
             values = self._episode_values()
-            extras["log"].update({k: v[reset_ids].float().mean() for k, v in values.items()})
+            # broken worlds end too, but their state (NaN, or flung kilometres) says nothing of the
+            # policy: they are counted in Health/*, not averaged into the episode figures
+            ok = ~self._broken_buf[reset_ids]
+            n_ok = ok.float().sum().clamp_min(1.0)
+            extras["log"].update({k: torch.where(ok, v[reset_ids].float(), 0.0).sum() / n_ok
+                                  for k, v in values.items()})
             extras["log"].update(self.terrain.log())
             self.reward_manager.reset(reset_ids)
             self._reset_envs(reset_ids, values["Episode/success_rate"][reset_ids])
@@ -259,7 +265,7 @@ class ManagerBasedRLEnv:
         ``_done_buf``, with fixed shapes (graph-capturable). Kinematics are refreshed afterwards."""
         mask = self._done_buf
         values = self._episode_values()
-        self._episode_stats.add(mask, values)
+        self._episode_stats.add(mask & ~self._broken_buf, values)  # broken worlds: Health/* only
         self.reward_manager.reset(mask)
         self.terrain.reset_masked(mask, values["Episode/success_rate"])
         self.sim.reset_masked(mask, self._spawn_qpos(self.terrain.table.spawn_pos_w))
@@ -288,6 +294,7 @@ class ManagerBasedRLEnv:
         reward = torch.where(bad | ~torch.isfinite(reward), torch.zeros_like(reward), reward)
         self._reward_buf.copy_(reward)
         self._done_buf.copy_(terminated | time_outs | bad)
+        self._broken_buf.copy_(bad)
         self._time_out_buf.copy_(time_outs & ~bad)
 
     def _observe(self) -> None:

@@ -68,6 +68,11 @@ class SimConfig:
     njmax: int = 192
     """Constraint rows allocated per world (pyramidal: 4 rows per contact, plus joint limits)."""
 
+    max_abs_qvel: float = 1000.0
+    """Largest |qvel| entry [m/s or rad/s] of a healthy world. Above it the world counts as diverged
+    and is reset like a non-finite one: a G1's joints stay below ~40 rad/s, while a solve that
+    blows up (wild actions early in training) can fling a robot kilometres before any NaN shows."""
+
     use_cuda_graph: bool = True
     """Capture the decimated step as one CUDA graph (ignored on the CPU)."""
 
@@ -266,13 +271,16 @@ class Simulation:
         """Find broken worlds after a step.
 
         Returns:
-            bad: ``[num_envs]`` bool, worlds to reset (buffer overflow or non-finite state).
+            bad: ``[num_envs]`` bool, worlds to reset (buffer overflow, non-finite or diverged state).
             n_overflow: scalar tensor, worlds with a fatal overflow bit.
-            n_nonfinite: scalar tensor, worlds with NaN/inf in qpos or qvel.
+            n_nonfinite: scalar tensor, worlds with NaN/inf in qpos or qvel, or an |qvel| entry
+                above ``max_abs_qvel`` (diverged).
         """
         d = self.data
         overflow = (d.overflow & _FATAL_OVERFLOW) != 0
-        nonfinite = ~(torch.isfinite(d.qpos).all(-1) & torch.isfinite(d.qvel).all(-1))
+        # written so that NaN fails it: NaN <= x is False
+        healthy_vel = (d.qvel.abs() <= self.cfg.max_abs_qvel).all(-1)
+        nonfinite = ~(torch.isfinite(d.qpos).all(-1) & healthy_vel)
         return overflow | nonfinite, overflow.sum(), nonfinite.sum()
 
     def max_contacts_per_world(self) -> torch.Tensor:

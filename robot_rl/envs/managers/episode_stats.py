@@ -23,9 +23,9 @@ class EpisodeStats:
         if self.sums is None:  # first (eager) call fixes the layout before any graph capture
             self.names = list(values)
             self.sums = torch.zeros(len(self.names), device=self.device)
-        w = mask.float()
-        self.sums += torch.stack([(values[k].float() * w).sum() for k in self.names])
-        self.count += w.sum()
+        # where, not a product: a broken world's NaN times a zero weight is still NaN
+        self.sums += torch.stack([torch.where(mask, values[k].float(), 0.0).sum() for k in self.names])
+        self.count += mask.float().sum()
 
     def emit(self) -> dict[str, torch.Tensor]:
         """Means since the last ``emit``; empty when no episode ended (one host read of the count,
