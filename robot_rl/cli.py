@@ -48,7 +48,7 @@ def cmd_train(args: list[str]) -> int:
 
 
 def cmd_pipeline(args: list[str]) -> int:
-    """``robot-rl pipeline [variant=...] [root=...] [resume=<folder>] [<stage>.budget_s=<s>] [teacher.k=v] [distill.k=v] [finetune.k=v] [k=v]``."""
+    """``robot-rl pipeline [variant=...] [root=...] [resume=<folder> [reopen=<stage>]] [<stage>.budget_s=<s>] [teacher.k=v] [distill.k=v] [finetune.k=v] [k=v]``."""
     from robot_rl.training.pipeline import STAGES, PipelineCfg, run_pipeline
 
     _, overrides = _split_args(args)
@@ -56,7 +56,7 @@ def cmd_pipeline(args: list[str]) -> int:
     for o in overrides:
         key, value = o.split("=", 1)
         head, _, rest = key.partition(".")
-        if key in ("variant", "root", "resume"):
+        if key in ("variant", "root", "resume", "reopen"):
             setattr(cfg, key, value)
         elif head in STAGES and rest == "budget_s":
             try:

@@ -20,6 +20,7 @@
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
 # EXTRA_OVERRIDES="k=v ...": continue adds them to the run's own flags (e.g. a learner the bench picked).
 # ROBOT_RL_COMMIT=<hash>: the commit pipeline.json records per session (the device's tree has no git).
+# REOPEN=<stage>: continue trains that closed stage on (its later stages start again from it).
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1 (2): also one (two) cheaper solver settings at 4096.
 # SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
@@ -121,7 +122,7 @@ PY
   echo "env variant of the run: '${best:-default}'"
   if [ -z "$DISTILL_S" ]; then budgets="teacher.max_time_s=$TEACHER_S"
   else budgets="teacher.budget_s=$TEACHER_S distill.budget_s=$DISTILL_S finetune.budget_s=$FINETUNE_S"; fi
-  python -m robot_rl pipeline resume=$folder env.num_envs=$NUM_ENVS $best $budgets \
+  python -m robot_rl pipeline resume=$folder ${REOPEN:+reopen=$REOPEN} env.num_envs=$NUM_ENVS $best $budgets \
     teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \
     distill.agent.max_iterations=100000 distill.agent.save_interval=10 \
     finetune.agent.max_iterations=100000 finetune.agent.save_interval=20 > $W/train.log 2>&1 || rc=$?

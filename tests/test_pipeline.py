@@ -105,3 +105,36 @@ def test_cli_rejects_a_budget_that_is_not_a_number():
 
     with pytest.raises(ConfigError, match="teacher.budget_s must be a number of seconds"):
         cmd_pipeline(["teacher.budget_s=ten"])
+
+
+def test_reopen_trains_a_closed_stage_on_and_restarts_the_stages_after_it(tmp_path):
+    folder = run_pipeline(PipelineCfg(root=str(tmp_path), common=COMMON))
+    first = json.loads((folder / "pipeline.json").read_text())["stages"]
+    old_finetune_run = first["finetune"]["run_dir"]
+    again = run_pipeline(PipelineCfg(resume=str(folder), reopen="distill", common=COMMON,
+                                     stage_overrides={"distill": ["agent.max_iterations=3"]}))
+    manifest = json.loads((again / "pipeline.json").read_text())
+    distill, finetune = manifest["stages"]["distill"], manifest["stages"]["finetune"]
+    # the distillation went on in its own run folder, from model_0 to model_2
+    assert distill["status"] == "done" and distill["run_dir"] == first["distill"]["run_dir"]
+    assert latest_checkpoint(distill["run_dir"]).name == "model_2.pt"
+    assert distill["reopened"][0]["iterations"] == 1
+    assert [s["iterations"] for s in distill["sessions"]] == [[0, 1], [1, 3]]
+    # the finetune started again from the new student; the old one is kept as superseded
+    assert finetune["from_student"].endswith("model_2.pt") and finetune["run_dir"] != old_finetune_run
+    assert [s["stage"] for s in manifest["superseded"]] == ["finetune"]
+    assert manifest["superseded"][0]["run_dir"] == old_finetune_run and Path(old_finetune_run).is_dir()
+    student = torch.load(latest_checkpoint(distill["run_dir"]), weights_only=False)["student_state_dict"]
+    init = torch.load(folder / "finetune_init.pt", weights_only=False)["actor_state_dict"]
+    assert all(torch.equal(init[k], v) for k, v in student.items() if not k.startswith("distribution."))
+
+
+def test_reopen_needs_an_existing_stage_with_a_checkpoint(tmp_path):
+    import pytest
+
+    from robot_rl.config import ConfigError
+    with pytest.raises(ConfigError, match="resume=<folder>"):
+        run_pipeline(PipelineCfg(root=str(tmp_path), reopen="distill", common=COMMON))
+    folder = run_pipeline(PipelineCfg(root=str(tmp_path), common=COMMON))
+    with pytest.raises(ConfigError, match="not a stage"):
+        run_pipeline(PipelineCfg(resume=str(folder), reopen="student", common=COMMON))

@@ -25,6 +25,7 @@ from typing import Literal
 
 import torch
 
+from robot_rl.config import ConfigError
 from robot_rl.sim import resolve_device
 from robot_rl.training.checkpoints import atomic_torch_save, checkpoint_iteration, latest_checkpoint
 from robot_rl.training.train import TrainCfg, resolve_train_cfg, train
@@ -53,6 +54,12 @@ class PipelineCfg:
 
     resume: str | None = None
     """An existing pipeline folder to continue."""
+
+    reopen: str | None = None
+    """With ``resume``: a closed stage to train on (CLI ``reopen=distill``). The stage continues
+    from its last checkpoint; every later stage started from an earlier result, so its entry is
+    moved to the manifest's ``superseded`` list (its run folder stays on disk) and it starts again
+    from the reopened stage's new result."""
 
     teacher_task: str = "G1-Stones-Teacher"
     """Task of stage 1 (teacher PPO)."""
@@ -150,8 +157,30 @@ def manifest_of(path: str | os.PathLike) -> dict | None:
     return None
 
 
+def reopen_stage(manifest: Manifest, stage: str) -> None:
+    """Mark ``stage`` open again and set aside the stages after it (see ``PipelineCfg.reopen``)."""
+    if stage not in STAGES:
+        raise ConfigError(f"reopen={stage}: not a stage; stages: {', '.join(STAGES)}")
+    entry = manifest.stage(stage)
+    if not entry.get("run_dir") or latest_checkpoint(entry["run_dir"]) is None:
+        raise ConfigError(f"reopen={stage}: the stage has no checkpoint to continue from; "
+                         "run the pipeline without reopen= to start it")
+    if entry["status"] == "done":
+        entry["status"] = "stopped"
+        entry["reopened"] = entry.get("reopened", []) + [{"at": time.strftime("%Y-%m-%d %H:%M:%S"),
+                                                          "iterations": entry.get("iterations"),
+                                                          "closed_by": entry.pop("closed_by", None)}]
+    for later in STAGES[STAGES.index(stage) + 1:]:
+        old = manifest.data["stages"].pop(later, None)
+        if old is not None and old.get("status") != "pending":
+            manifest.data.setdefault("superseded", []).append({"stage": later, **old})
+    log.info("stage %s reopened at %s iterations; later stages start again", stage, entry.get("iterations"))
+
+
 def run_pipeline(cfg: PipelineCfg) -> Path:
     """Run (or continue) all three stages; returns the pipeline folder."""
+    if cfg.reopen is not None and not cfg.resume:
+        raise ConfigError("reopen=<stage> continues a stage of an existing pipeline: give resume=<folder> too")
     if cfg.resume:
         folder = Path(cfg.resume)
         if not (folder / "pipeline.json").is_file():
@@ -161,6 +190,8 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
         folder.mkdir(parents=True, exist_ok=False)
     manifest = Manifest(folder)
     manifest.data["variant"] = cfg.variant
+    if cfg.reopen is not None:
+        reopen_stage(manifest, cfg.reopen)
     manifest.save()
 
     for stage in STAGES:
