@@ -21,7 +21,7 @@
 # EXTRA_OVERRIDES="k=v ...": continue adds them to the run's own flags (e.g. a learner the bench picked).
 # ROBOT_RL_COMMIT=<hash>: the commit pipeline.json records per session (the device's tree has no git).
 # REOPEN=<stage>: continue trains that closed stage on (its later stages start again from it).
-# SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1 (2): also one (two) cheaper solver settings at 4096.
+# SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also 3 / 6 solver iterations at 4096; 2: and the old 10 / 20.
 # SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
@@ -72,8 +72,8 @@ if [ "$PHASE" = start ]; then
     --ppo-iters 3 --out $W/bench.json $best > $W/bench.log 2>&1 \
     && python scripts/device_bench_merge.py "${best:-default}" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
     || { echo "8192 row FAILED or skipped"; tail -n 15 $W/bench.log; }
-  if [ -n "${SOLVER_SWEEP:-}" ]; then  # fewer Newton / line-search iterations: speed vs penetration
-    sweep=("env.sim.solver_iterations=5 env.sim.ls_iterations=10" "env.sim.solver_iterations=3 env.sim.ls_iterations=6")
+  if [ -n "${SOLVER_SWEEP:-}" ]; then  # fewer (the old default: more) Newton / line-search iterations: speed vs penetration
+    sweep=("env.sim.solver_iterations=3 env.sim.ls_iterations=6" "env.sim.solver_iterations=10 env.sim.ls_iterations=20")
     [ "$SOLVER_SWEEP" = 1 ] && sweep=("${sweep[0]}")  # SOLVER_SWEEP=2: both settings
     for solver in "${sweep[@]}"; do
       [ "$(left)" -lt 120 ] && break

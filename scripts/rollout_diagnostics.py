@@ -41,7 +41,7 @@ def main(argv=None) -> int:
     p.add_argument("--device", default="cpu")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("overrides", nargs="*", help="key=value changes to the checkpoint's run config")
-    args = p.parse_args(argv)
+    args = p.parse_intermixed_args(argv)  # key=value overrides may follow the options
     from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
     from robot_rl.envs.vecenv import RslRlVecEnv
     from robot_rl.tools.loading import load_policy

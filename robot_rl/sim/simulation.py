@@ -53,11 +53,14 @@ class SimConfig:
     decimation: int = 4
     """Physics steps per control step (policy at 1 / (timestep * decimation) Hz)."""
 
-    solver_iterations: int = 10
-    """Newton solver iterations per physics step."""
+    solver_iterations: int = 5
+    """Newton solver iterations per physics step. 5 (was 10) measured in the fifth session
+    (docs/benchmarks.md): env step 9.49 -> 8.10 ms at 4096 worlds on an H100, and the 2431-iteration
+    teacher, trained at 10, walks the same at 10, 5 and 3 (32 worlds, 16 s: 14.6-15.0 stones, no
+    terminations, deepest penetration per 2 s 8-31 mm at every setting)."""
 
-    ls_iterations: int = 20
-    """Line-search iterations per solver iteration."""
+    ls_iterations: int = 10
+    """Line-search iterations per solver iteration (was 20, measured with ``solver_iterations``)."""
 
     cone: str = "pyramidal"
     """Friction cone: 'pyramidal' or 'elliptic'."""
