@@ -39,6 +39,22 @@ rc=0  # the pipeline's exit status, returned after whatever it left is packed
 PL_ROOT=$W/pl
 ENV_VARIANT_FILE=$W/env_variant.txt
 NUM_ENVS=${NUM_ENVS:-4096}; EVAL_ENVS=${EVAL_ENVS:-1024}  # smaller for a dry run on a CPU
+# warp's compiled kernels: a fresh machine spends ~76 s compiling them in its first env build. A
+# cache returned by an earlier call (warp_cache.tgz, copied to .device/ and carried) is restored;
+# a call that had none returns its own (H100 and H200 are both sm_90: one cache serves both)
+WARP_CACHE_PARENT=${WARP_CACHE_PARENT:-$HOME/.cache}; WARP_CACHE_IN=${WARP_CACHE_IN:-.device/warp_cache.tgz}
+export WARP_CACHE_PATH=$WARP_CACHE_PARENT/warp  # warp's own default on Linux; it adds its version below
+warp_cache_restored=""
+if [ -f "$WARP_CACHE_IN" ]; then
+  mkdir -p "$WARP_CACHE_PARENT" && tar -xzf "$WARP_CACHE_IN" -C "$WARP_CACHE_PARENT" \
+    && warp_cache_restored=1 && echo "warp kernel cache restored from $WARP_CACHE_IN"
+fi
+return_warp_cache() {  # at most 15 MB, as every returned file
+  [ -n "$warp_cache_restored" ] || [ ! -d "$WARP_CACHE_PARENT/warp" ] && return 0
+  tar -czf "$W/warp_cache.tgz" -C "$WARP_CACHE_PARENT" warp \
+    && [ "$(stat -c %s "$W/warp_cache.tgz")" -le $((15 * 1024 * 1024)) ] && cp "$W/warp_cache.tgz" "$OUT/" \
+    && echo "warp kernel cache returned ($(du -h "$W/warp_cache.tgz" | cut -f1))" || echo "warp kernel cache not returned"
+}
 
 pack() {  # the pipeline folder with only the last checkpoint of each run, in 15 MB parts under $OUT
   local folder=${1%/}  # (a file that comes back is at most 16 MiB; the parts are rejoined with cat)
@@ -94,7 +110,7 @@ if [ "$PHASE" = start ]; then
       || tail -n 20 $W/gpu_check.log
   fi
   else best=$(cat "$ENV_VARIANT_FILE" 2>/dev/null || true); fi  # an earlier bench call's pick, on a warm machine
-  [ -n "${SKIP_TRAIN:-}" ] && { cp $W/gpu_check.log "$OUT/" 2>/dev/null; exit 0; }
+  [ -n "${SKIP_TRAIN:-}" ] && { cp $W/gpu_check.log "$OUT/" 2>/dev/null; return_warp_cache; exit 0; }
   train_s=$(( $(left) - 75 ))
   echo "teacher: $train_s s"
   python -m robot_rl pipeline root=$PL_ROOT env.num_envs=$NUM_ENVS $best \
@@ -151,5 +167,6 @@ grep -E "Learning iteration|Mean reward:|Mean episode length|Episode/distance_m|
   $W/train.log | tail -n 40 > "$OUT/train_tail.txt"
 tail -n 5 $W/train.log >> "$OUT/train_tail.txt"
 cat "$OUT/train_tail.txt"
+return_warp_cache
 [ "$rc" = 0 ] || echo "pipeline FAILED (exit $rc): see train_tail.txt"
 exit $rc

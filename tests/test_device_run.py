@@ -23,9 +23,9 @@ def _carry(tmp_path, name, parts):
     return carried
 
 
-def _run(phase_args, work, out, run_dir=None):
+def _run(phase_args, work, out, run_dir=None, **extra_env):
     env = dict(os.environ, SKIP_BENCH="1", NUM_ENVS="2", EVAL_ENVS="2", DIAG_S="0.5", WORK_DIR=str(work), OUT=str(out),
-               ROBOT_RL_DEVICE="cpu")
+               ROBOT_RL_DEVICE="cpu", **extra_env)
     if run_dir is not None:
         env["RUN_DIR"] = str(run_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -36,13 +36,27 @@ def _run(phase_args, work, out, run_dir=None):
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
 def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
-    first = _run(["start", "85"], tmp_path / "w1", tmp_path / "out1")
+    # a machine with no kernel cache to restore returns the one its run used: a scratch cache
+    # folder, seeded from this machine's so that warp need not compile everything again
+    cache = tmp_path / "cache"
+    if (Path.home() / ".cache" / "warp").is_dir():
+        shutil.copytree(Path.home() / ".cache" / "warp", cache / "warp")
+    first = _run(["start", "85"], tmp_path / "w1", tmp_path / "out1", WARP_CACHE_PARENT=str(cache),
+                 WARP_CACHE_IN=str(tmp_path / "none.tgz"))
     assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
+    returned_cache = tmp_path / "out1" / "warp_cache.tgz"
+    assert returned_cache.is_file(), first.stdout[-2000:]
+    with tarfile.open(returned_cache) as tar:
+        assert any(n.startswith("warp/") and n.endswith((".o", ".cubin", ".meta")) for n in tar.getnames())
     parts = sorted((tmp_path / "out1").glob("pipeline.tar.part.*"))
     assert parts and all(p.stat().st_size <= 15 * 2**20 for p in parts)
     # teacher only: it stays open, and the call rolls its last checkpoint out (mean action, noisy)
-    middle = _run(["continue", "250", "2"], tmp_path / "wm", tmp_path / "outm", run_dir=_carry(tmp_path, "outm0", parts))
+    # ... and a machine given that cache restores it and returns none
+    middle = _run(["continue", "250", "2"], tmp_path / "wm", tmp_path / "outm", run_dir=_carry(tmp_path, "outm0", parts),
+                  WARP_CACHE_PARENT=str(tmp_path / "cache2"), WARP_CACHE_IN=str(returned_cache))
     assert middle.returncode == 0, middle.stdout[-2000:] + middle.stderr[-2000:]
+    assert "warp kernel cache restored" in middle.stdout and (tmp_path / "cache2" / "warp").is_dir()
+    assert not (tmp_path / "outm" / "warp_cache.tgz").exists()
     rollout = (tmp_path / "outm" / "teacher_rollout.txt").read_text()
     assert rollout.count("terminations over") == 2, rollout
     parts = sorted((tmp_path / "outm").glob("pipeline.tar.part.*"))
