@@ -13,7 +13,7 @@ from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
 from robot_rl.envs.tasks import task_cfg_factory
 from robot_rl.utils.op_count import count_ops, step_sections
 
-BUDGETS = {"planner": 850, "post_physics": 1050, "observations": 200, "masked_resets": 300}
+BUDGETS = {"planner": 850, "post_physics": 1050, "observations": 200, "masked_resets": 250}
 """Operations per call, teacher task (planner, CLF rewards, three observation groups)."""
 
 

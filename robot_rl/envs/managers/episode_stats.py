@@ -23,8 +23,11 @@ class EpisodeStats:
         if self.sums is None:  # first (eager) call fixes the layout before any graph capture
             self.names = list(values)
             self.sums = torch.zeros(len(self.names), device=self.device)
-        # where, not a product: a broken world's NaN times a zero weight is still NaN
-        self.sums += torch.stack([torch.where(mask, values[k].float(), 0.0).sum() for k in self.names])
+        # one [N, K] table and three kernels rather than two per value (this runs every step inside
+        # the reset graph); where, not a product: a broken world's NaN times a zero weight is NaN
+        table = torch.stack([values[k] if values[k].dtype == torch.float32 else values[k].float()
+                             for k in self.names], dim=-1)
+        self.sums += torch.where(mask[:, None], table, 0.0).sum(0)
         self.count += mask.float().sum()
 
     def emit(self) -> dict[str, torch.Tensor]:
