@@ -21,6 +21,8 @@
 # EXTRA_OVERRIDES="k=v ...": continue adds them to the run's own flags (e.g. a learner the bench picked).
 # ROBOT_RL_COMMIT=<hash>: the commit pipeline.json records per session (the device's tree has no git).
 # REOPEN=<stage>: continue trains that closed stage on (its later stages start again from it).
+# RUN_CHECK=1: continue first runs gpu_check (graph vs eager, both graphed learners vs rsl-rl's) and
+# trains with agent.graphed_update=false unless it passes.
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also 3 / 6 solver iterations at 4096; 2: and the old 10 / 20.
 # SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
@@ -73,8 +75,8 @@ if [ "$PHASE" = start ]; then
   best=""
   timeout $(( $(left) < 330 ? $(left) - 10 : 330 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 \
     --steps 30 --repeats 3 --ppo-iters 3 --out $W/bench.json \
-    --update-variants "" "agent.tf32_matmul=true" "agent.tf32_matmul=true agent.torch_compile_mode=default" \
-      "agent.graphed_update=true" "agent.graphed_update=true agent.tf32_matmul=true" > $W/bench.log 2>&1 \
+    --update-variants "" "agent.graphed_update=false" "agent.graphed_update=false agent.tf32_matmul=false" \
+      > $W/bench.log 2>&1 \
     && read -r best_rate best <<< "$(python scripts/device_bench_merge.py default $W/bench.json "$OUT/bench_teacher.json")" \
     && echo "fastest learner: '${best:-as configured}' ($best_rate env steps/s)" \
     || { echo "4096 benchmark FAILED"; tail -n 15 $W/bench.log; best=""; }
@@ -101,9 +103,10 @@ if [ "$PHASE" = start ]; then
   fi
   python scripts/device_bench_merge.py --table "$OUT/bench_teacher.json"
   [ -z "${SKIP_CHECK:-}" ] && [ "$(left)" -gt 60 ] && timeout $(( $(left) < 100 ? $(left) - 10 : 100 )) python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
-  if [[ "$best" == *graphed_update* ]] && ! python -c "import json,sys; sys.exit(0 if json.load(open('$OUT/gpu_check.json'))['graphed_update']['ok'] else 1)" 2>/dev/null; then
-    best=$(echo "$best" | sed 's/agent.graphed_update=true//'); echo "$best" > "$ENV_VARIANT_FILE"
-    echo "graphed update not confirmed by gpu_check: training without it ('${best:-default}')"
+  # the graphed learners are on by default on CUDA: off unless gpu_check confirmed both
+  if [[ "$best" != *graphed_update=false* ]] && ! python -c "import json,sys; c=json.load(open('$OUT/gpu_check.json')); sys.exit(0 if c['graphed_update']['ok'] and c['graphed_distillation']['ok'] else 1)" 2>/dev/null; then
+    best="$(echo "$best" | sed 's/agent.graphed_update=true//') agent.graphed_update=false"; echo "$best" > "$ENV_VARIANT_FILE"
+    echo "graphed learners not confirmed by gpu_check: training without them ('$best')"
   fi
   if [ -z "${SKIP_CHECK:-}" ]; then
     grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff|max_weight_diff|max_weight_change|captured)"' "$OUT/gpu_check.json" \
@@ -135,6 +138,13 @@ print(" ".join(flags))
 PY
 )
   best="$best ${EXTRA_OVERRIDES:-}"  # e.g. the learner an earlier bench picked: "$(cat /root/env_variant.txt)"
+  if [ -n "${RUN_CHECK:-}" ]; then  # a fresh machine: confirm the graphed learners before training with them
+    timeout 150 python scripts/gpu_check.py --num-envs 64 --steps 12 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
+    if ! python -c "import json,sys; c=json.load(open('$OUT/gpu_check.json')); sys.exit(0 if c['graphed_update']['ok'] and c['graphed_distillation']['ok'] else 1)" 2>/dev/null; then
+      best="$best agent.graphed_update=false"; echo "graphed learners not confirmed by gpu_check: training without them"
+    fi
+    grep -E '"(ok|max_weight_diff|max_weight_change|captured)"' "$OUT/gpu_check.json" || tail -n 20 $W/gpu_check.log
+  fi
   echo "env variant of the run: '${best:-default}'"
   if [ -z "$DISTILL_S" ]; then budgets="teacher.max_time_s=$TEACHER_S"
   else budgets="teacher.budget_s=$TEACHER_S distill.budget_s=$DISTILL_S finetune.budget_s=$FINETUNE_S"; fi

@@ -81,6 +81,19 @@ def graphed_update_check(device: str) -> dict:
     return out
 
 
+def graphed_distillation_check(device: str) -> dict:
+    """GraphedDistillation vs rsl-rl's Distillation, two updates on the same synthetic rollouts
+    (4096 envs x 120 steps, 10 epochs, gradient length 2: 600 gradient steps per update, all but
+    the warm-up replays of one graph on CUDA)."""
+    from robot_rl.training.graphed_distillation_check import compare
+
+    out = compare(device, updates=2, num_envs=4096 if device == "cuda" else 32, steps=120 if device == "cuda" else 8)
+    out.pop("algorithms")
+    out["ok"] = (out["max_weight_diff"] < 1e-3 * out["max_weight_change"]
+                 and (out["graphed"]["captured"] or device != "cuda"))
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--task", default="G1-Stones-Teacher")
@@ -104,14 +117,15 @@ def main(argv=None) -> int:
     done_diff = max(int((x != y).sum()) for x, y in zip(a[2], b[2]))
     first_obs_diff = max(float((a[0][0][g] - b[0][0][g]).abs().max()) for g in a[0][0])
     update = graphed_update_check("cuda" if torch.cuda.is_available() else "cpu")
+    distillation = graphed_distillation_check("cuda" if torch.cuda.is_available() else "cpu")
     result = {"task": args.task, "overrides": args.overrides, "num_envs": args.num_envs, "steps": args.steps, "graphs": a[3],
               "first_step_obs_max_abs_diff": first_obs_diff, "obs_max_abs_diff": obs_diff,
               "reward_max_abs_diff": rew_diff, "done_mismatches": done_diff,
               "eager_vs_eager_obs_max_abs_diff": eager_drift,
               "forced_reset_graph": a[4], "forced_reset_eager": b[4],
-              "graphed_update": update,
+              "graphed_update": update, "graphed_distillation": distillation,
               "ok": bool(a[3]) and first_obs_diff < args.tol and rew_diff < 1.0
-              and bool(a[4].get("ok")) and bool(b[4].get("ok")) and update["ok"]}
+              and bool(a[4].get("ok")) and bool(b[4].get("ok")) and update["ok"] and distillation["ok"]}
     with open(args.out, "w") as f:
         json.dump(result, f, indent=2)
     print(json.dumps(result, indent=2))

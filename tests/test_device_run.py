@@ -53,8 +53,10 @@ def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
     # teacher only: it stays open, and the call rolls its last checkpoint out (mean action, noisy)
     # ... and a machine given that cache restores it and returns none
     middle = _run(["continue", "250", "2"], tmp_path / "wm", tmp_path / "outm", run_dir=_carry(tmp_path, "outm0", parts),
-                  WARP_CACHE_PARENT=str(tmp_path / "cache2"), WARP_CACHE_IN=str(returned_cache))
+                  WARP_CACHE_PARENT=str(tmp_path / "cache2"), WARP_CACHE_IN=str(returned_cache), RUN_CHECK="1")
     assert middle.returncode == 0, middle.stdout[-2000:] + middle.stderr[-2000:]
+    check = json.loads((tmp_path / "outm" / "gpu_check.json").read_text())  # RUN_CHECK: both learners compared
+    assert check["graphed_update"]["ok"] and check["graphed_distillation"]["ok"]
     assert "warp kernel cache restored" in middle.stdout and (tmp_path / "cache2" / "warp").is_dir()
     assert not (tmp_path / "outm" / "warp_cache.tgz").exists()
     rollout = (tmp_path / "outm" / "teacher_rollout.txt").read_text()

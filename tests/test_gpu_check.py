@@ -36,3 +36,9 @@ def test_graphed_update_check_passes_on_the_cpu(gpu_check):
     out = gpu_check.graphed_update_check("cpu")
     assert out["ok"], out
     assert out["max_weight_change"] > 1e-4 and out["graphed"]["capture_error"] is None
+
+
+def test_graphed_distillation_check_passes_on_the_cpu(gpu_check):
+    out = gpu_check.graphed_distillation_check("cpu")
+    assert out["ok"], out
+    assert out["max_weight_change"] > 1e-4 and out["graphed"]["capture_error"] is None

@@ -58,7 +58,7 @@ def test_unsupported_settings_are_refused_with_what_to_do():
         build(True, use_mixed_precision=True)
 
 
-def test_graphed_update_is_on_only_for_single_process_ppo_on_cuda():
+def test_graphed_update_is_on_only_for_a_single_process_on_cuda():
     from robot_rl.training.agent_cfg import resolve_auto_flags, to_rsl_rl
 
     def algorithm(cfg, device, world_size=1):
@@ -69,7 +69,8 @@ def test_graphed_update_is_on_only_for_single_process_ppo_on_cuda():
     assert algorithm(AgentCfg(), "cuda:0", world_size=2) == "rsl_rl.algorithms.PPO"
     assert algorithm(AgentCfg(graphed_update=False), "cuda:0") == "rsl_rl.algorithms.PPO"
     assert algorithm(AgentCfg(graphed_update=True), "cpu").endswith("GraphedPPO")  # explicit wins
-    assert algorithm(AgentCfg(runner="distillation"), "cuda:0") == "rsl_rl.algorithms.Distillation"
+    assert algorithm(AgentCfg(runner="distillation"), "cpu") == "rsl_rl.algorithms.Distillation"
+    assert algorithm(AgentCfg(runner="distillation"), "cuda:0").endswith("GraphedDistillation")
 
 
 def test_an_update_keeps_every_tensor_the_graph_reads_at_its_address():

@@ -138,3 +138,21 @@ def test_reopen_needs_an_existing_stage_with_a_checkpoint(tmp_path):
     folder = run_pipeline(PipelineCfg(root=str(tmp_path), common=COMMON))
     with pytest.raises(ConfigError, match="not a stage"):
         run_pipeline(PipelineCfg(resume=str(folder), reopen="student", common=COMMON))
+
+
+def test_the_graphed_learners_run_every_stage(tmp_path, monkeypatch):
+    """agent.graphed_update=true (the CUDA default) through rsl-rl's runners: GraphedPPO for the
+    teacher and finetune, GraphedDistillation for the student (eager on the CPU)."""
+    from robot_rl.training.graphed_distillation import GraphedDistillation
+    from robot_rl.training.graphed_ppo import GraphedPPO
+
+    calls = []
+    for cls in (GraphedPPO, GraphedDistillation):
+        original = cls.update
+        monkeypatch.setattr(cls, "update", lambda self, _o=original, _n=cls.__name__: (calls.append(_n), _o(self))[1])
+    folder = run_pipeline(PipelineCfg(root=str(tmp_path), common=COMMON + ["agent.graphed_update=true"]))
+    stages = json.loads((folder / "pipeline.json").read_text())["stages"]
+    assert all(stages[s]["status"] == "done" for s in ("teacher", "distill", "finetune"))
+    assert calls == ["GraphedPPO", "GraphedDistillation", "GraphedPPO"]  # one iteration per stage
+    distill = torch.load(stages["distill"]["final_checkpoint"], weights_only=False)
+    assert set(distill) >= {"student_state_dict", "teacher_state_dict", "optimizer_state_dict"}

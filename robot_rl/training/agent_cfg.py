@@ -117,20 +117,22 @@ class AgentCfg:
     gain. The session-5 teacher trained 1770 of its iterations with it. No effect on the CPU."""
 
     graphed_update: bool | None = None
-    """PPO only: run each minibatch step of the update as one replayed CUDA graph
-    (``robot_rl.training.graphed_ppo.GraphedPPO``: rsl-rl's losses and learning-rate rule, no host
-    reads inside the update; eager and identical on the CPU). None (auto): on for PPO on one CUDA
-    device, off on the CPU and for multi-GPU runs (which it does not support). Measured on an H100
-    at 4096 envs: update 0.133 -> 0.041 s, iteration 279 k -> 321 k env steps/s, weights within
-    3e-6 of rsl-rl's update (``scripts/gpu_check.py``)."""
+    """Run each step of the learner's update as one replayed CUDA graph: PPO's minibatch step
+    (``robot_rl.training.graphed_ppo.GraphedPPO``: rsl-rl's losses and learning-rate rule) or
+    distillation's gradient step (``robot_rl.training.graphed_distillation.GraphedDistillation``:
+    rsl-rl's loss), with no host reads inside the update; eager and identical on the CPU. None
+    (auto): on for one CUDA device, off on the CPU and for multi-GPU runs (which neither supports).
+    Measured for PPO on an H100 at 4096 envs: update 0.133 -> 0.041 s, iteration 279 k -> 321 k env
+    steps/s, weights within 3e-6 of rsl-rl's update (``scripts/gpu_check.py``); distillation not yet
+    measured on a GPU."""
 
 
 def resolve_auto_flags(cfg: AgentCfg, device: str, world_size: int = 1) -> AgentCfg:
     """``cfg`` with its auto (None) switches decided for a run on ``device`` over ``world_size``
-    processes: ``graphed_update`` on for single-process PPO on CUDA."""
+    processes: ``graphed_update`` on for a single process on CUDA."""
     if cfg.graphed_update is not None:
         return cfg
-    on = cfg.runner == "ppo" and str(device).startswith("cuda") and world_size == 1
+    on = str(device).startswith("cuda") and world_size == 1
     return replace(cfg, graphed_update=on)
 
 
@@ -164,7 +166,9 @@ def to_rsl_rl(cfg: AgentCfg) -> dict:
         base["actor"] = _model_dict(cfg.actor, stochastic=True)
         base["critic"] = _model_dict(cfg.critic, stochastic=False)
     else:
-        base["algorithm"] = {"class_name": "rsl_rl.algorithms.Distillation", **vars(cfg.distillation)}
+        algorithm = ("robot_rl.training.graphed_distillation:GraphedDistillation" if cfg.graphed_update
+                     else "rsl_rl.algorithms.Distillation")
+        base["algorithm"] = {"class_name": algorithm, **vars(cfg.distillation)}
         base["student"] = _model_dict(cfg.actor, stochastic=True)
         base["teacher"] = _model_dict(cfg.critic, stochastic=True)
     return base

@@ -18,15 +18,14 @@ are rsl-rl's; ``tests/test_graphed_ppo.py`` checks the weights after an update a
   captured graph serves every minibatch of every update.
 
 On the CPU (and wherever capture is unavailable) the same step runs eagerly: identical results,
-still without the per-step host reads. A capture that fails is logged and the step stays eager,
-unless it left the CUDA random generator unusable (the rollout samples with it): then it stops
-with an error that says to turn ``agent.graphed_update`` off. Plain MLP PPO only: recurrent models, RND, symmetry, mixed precision and multi-GPU
-runs are refused with a message that says to turn ``agent.graphed_update`` off.
+still without the per-step host reads. Warm-up, capture and a failed capture are
+``robot_rl.training.step_graph.CapturedStep``'s. Plain MLP PPO only: recurrent models, RND,
+symmetry, mixed precision and multi-GPU runs are refused with a message that says to turn
+``agent.graphed_update`` off.
 """
 
 from __future__ import annotations
 
-import contextlib
 import logging
 from itertools import chain
 
@@ -34,26 +33,10 @@ import torch
 from torch import nn
 
 from rsl_rl.algorithms import PPO
+from robot_rl.training.step_graph import (CapturedStep, buffers_kept_in_place, make_optimizer_capturable,
+                                          portable_optimizer_state)
 
 log = logging.getLogger(__name__)
-
-WARMUP_STEPS = 3
-"""Eager minibatch steps (on a side stream) before the capture: autograd, cuBLAS and Adam state are
-created lazily on first use, and a capture must not be the first use (PyTorch's CUDA-graph notes)."""
-
-
-@contextlib.contextmanager
-def _buffers_kept_in_place(*modules: nn.Module):
-    """Module buffers that the body re-assigns (rsl-rl's normaliser does ``self._std = sqrt(var)``)
-    are copied back into their original tensors: a captured graph reads those addresses."""
-    before = [(m, name, t) for module in modules for m in module.modules() for name, t in m._buffers.items()
-              if t is not None]
-    yield
-    for m, name, old in before:
-        new = m._buffers[name]
-        if new is not old:
-            old.copy_(new)
-            m._buffers[name] = old
 
 
 class GraphedPPO(PPO):
@@ -79,10 +62,7 @@ class GraphedPPO(PPO):
         self.optimizer = torch.optim.Adam(chain(self.actor.parameters(), self.critic.parameters()), lr=self._lr,
                                           capturable=self._cuda, foreach=self._cuda)
         self._loss_sums = torch.zeros(3, device=self.device)  # value, surrogate, entropy
-        self._graph: torch.cuda.CUDAGraph | None = None
-        self._capture_failed = False
-        self.capture_error: str | None = None  # why the capture failed (None: not tried, or captured)
-        self._eager_steps = 0
+        self._captured = CapturedStep(self._step, self.device, "PPO minibatch step", "agent.graphed_update")
         self._bound: tuple | None = None  # storage buffers the step reads, by data pointer
         self._idx: torch.Tensor | None = None
         self._advantages: torch.Tensor | None = None
@@ -104,7 +84,8 @@ class GraphedPPO(PPO):
         mini = batch // self.num_mini_batches
         if self._bound == key and self._idx is not None and self._idx.numel() == mini:
             return
-        self._graph, self._eager_steps, self._bound = None, 0, key
+        self._captured.reset()
+        self._bound = key
         self._obs, self._flat = obs, flat
         self._idx = torch.zeros(mini, dtype=torch.long, device=self.device)
         self._advantages = torch.zeros_like(st.advantages.flatten(0, 1))
@@ -156,43 +137,14 @@ class GraphedPPO(PPO):
         self.optimizer.step()
         self._loss_sums += torch.stack([value_loss, surrogate_loss, entropy_mean]).detach()
 
-    def _run_step(self) -> None:
-        """Eager warm-up steps, then (CUDA) one capture, then replays."""
-        if not self._cuda or self._capture_failed:
-            self._step()
-            return
-        if self._graph is not None:
-            self._graph.replay()
-            return
-        side = torch.cuda.Stream()
-        side.wait_stream(torch.cuda.current_stream())
-        if self._eager_steps < WARMUP_STEPS:
-            with torch.cuda.stream(side):
-                self._step()
-            torch.cuda.current_stream().wait_stream(side)
-            self._eager_steps += 1
-            return
-        graph = torch.cuda.CUDAGraph()
-        try:
-            with torch.cuda.graph(graph):
-                self._step()
-        except Exception as err:  # noqa: BLE001 - any capture failure leaves the step eager
-            self._capture_failed = True
-            self.capture_error = f"{type(err).__name__}: {err}"
-            del graph
-            try:  # a capture that died half-way can leave the CUDA generator unusable for the rollout
-                torch.randn(1, device=self.device)
-            except RuntimeError as rng_err:
-                raise RuntimeError(f"the PPO update's CUDA-graph capture failed ({self.capture_error}) and left "
-                                   f"the random number generator unusable ({rng_err}); set "
-                                   "agent.graphed_update=false") from err
-            log.warning("PPO minibatch step could not be captured as a CUDA graph (%s); running it eagerly",
-                        self.capture_error)
-            self._step()
-            return
-        self._graph = graph
-        log.info("PPO minibatch step captured as a CUDA graph")
-        graph.replay()  # the capture recorded this minibatch's work without running it
+    @property
+    def capture_error(self) -> str | None:
+        """Why the step's capture failed (None: not tried yet, or captured)."""
+        return self._captured.error
+
+    @property
+    def _graph(self) -> torch.cuda.CUDAGraph | None:
+        return self._captured.graph
 
     # ---- rsl-rl's interface ------------------------------------------------------------------
 
@@ -206,10 +158,10 @@ class GraphedPPO(PPO):
         for _ in range(self.num_learning_epochs):
             for i in range(self.num_mini_batches):
                 self._idx.copy_(indices[i * mini:(i + 1) * mini])
-                self._run_step()
+                self._captured()
 
         obs = self.storage.observations.flatten(0, 1)
-        with _buffers_kept_in_place(self._raw_actor, self._raw_critic):
+        with buffers_kept_in_place(self._raw_actor, self._raw_critic):
             self.actor.update_normalization(obs)
             self.critic.update_normalization(obs)
         num_updates = self.num_learning_epochs * self.num_mini_batches
@@ -221,9 +173,7 @@ class GraphedPPO(PPO):
     def save(self) -> dict:
         """rsl-rl's checkpoint, with the optimiser state in the portable form plain PPO loads."""
         saved = super().save()
-        opt = saved["optimizer_state_dict"]
-        opt["param_groups"] = [{**g, "lr": float(g["lr"]), "capturable": False, "foreach": None}
-                               for g in opt["param_groups"]]
+        portable_optimizer_state(saved["optimizer_state_dict"])
         return saved
 
     def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
@@ -232,10 +182,6 @@ class GraphedPPO(PPO):
         out = super().load(loaded_dict, load_cfg, strict)
         self._lr.fill_(float(self.learning_rate))
         self.learning_rate = float(self.learning_rate)
-        for group in self.optimizer.param_groups:
-            group.update(lr=self._lr, capturable=self._cuda, foreach=self._cuda)
-        for state in self.optimizer.state.values():
-            if "step" in state:
-                state["step"] = state["step"].to(device=self.device, dtype=torch.float32)
-        self._graph, self._eager_steps, self._capture_failed, self.capture_error = None, 0, False, None
+        make_optimizer_capturable(self.optimizer, self.device, lr=self._lr)
+        self._captured.reset()
         return out

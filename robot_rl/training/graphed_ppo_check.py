@@ -20,7 +20,8 @@ from robot_rl.training.agent_cfg import AgentCfg, to_rsl_rl
 from robot_rl.training.graphed_ppo import GraphedPPO
 
 
-def _obs(num_envs: int, gen: torch.Generator, device: str) -> TensorDict:
+def synthetic_obs(num_envs: int, gen: torch.Generator, device: str) -> TensorDict:
+    """Random observation groups: 'policy' [num_envs, 7], 'critic' [num_envs, 9]."""
     return TensorDict({"policy": torch.randn(num_envs, 7, generator=gen).to(device),
                        "critic": torch.randn(num_envs, 9, generator=gen).to(device)}, batch_size=[num_envs])
 
@@ -39,7 +40,7 @@ def build(graphed: bool, device: str = "cpu", num_envs: int = 16, steps: int = 6
     env = SimpleNamespace(num_envs=num_envs, num_actions=num_actions)
     torch.manual_seed(0)
     alg_class = GraphedPPO if graphed else PPO
-    return alg_class.construct_algorithm(_obs(num_envs, torch.Generator().manual_seed(1), device), env, cfg, device)
+    return alg_class.construct_algorithm(synthetic_obs(num_envs, torch.Generator().manual_seed(1), device), env, cfg, device)
 
 
 def fill_rollout(alg, seed: int = 2) -> None:
@@ -48,12 +49,12 @@ def fill_rollout(alg, seed: int = 2) -> None:
     gen = torch.Generator().manual_seed(seed)
     torch.manual_seed(seed + 1)  # the actions sampled in act()
     for _ in range(st.num_transitions_per_env):
-        alg.act(_obs(st.num_envs, gen, device))
+        alg.act(synthetic_obs(st.num_envs, gen, device))
         rewards = torch.randn(st.num_envs, generator=gen).to(device)
         dones = (torch.rand(st.num_envs, generator=gen) < 0.1).float().to(device)
-        alg.process_env_step(_obs(st.num_envs, gen, device), rewards, dones,
+        alg.process_env_step(synthetic_obs(st.num_envs, gen, device), rewards, dones,
                              {"time_outs": torch.zeros(st.num_envs, device=device)})
-    alg.compute_returns(_obs(st.num_envs, gen, device))
+    alg.compute_returns(synthetic_obs(st.num_envs, gen, device))
 
 
 def parameters(alg) -> list[torch.Tensor]:

@@ -1,0 +1,77 @@
+"""GraphedDistillation against rsl-rl's Distillation on one synthetic rollout (CPU test and GPU check).
+
+Both start from the same student and teacher weights, fill their storage through rsl-rl's own
+``act`` / ``process_env_step`` from the same random observations and dones, and run the same
+updates. On the CPU the results agree to float rounding; on CUDA every gradient step after the
+warm-up is a graph replay, so agreement also shows that each replay read its own time steps and
+the current weights.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import torch
+
+from rsl_rl.algorithms import Distillation
+
+from robot_rl.training.agent_cfg import AgentCfg, to_rsl_rl
+from robot_rl.training.graphed_distillation import GraphedDistillation
+from robot_rl.training.graphed_ppo_check import synthetic_obs
+
+
+def build(graphed: bool, device: str = "cpu", num_envs: int = 16, steps: int = 6, num_actions: int = 5,
+          **distillation_overrides):
+    """A distillation (rsl-rl's, or GraphedDistillation) with a loaded teacher; the same weights
+    for both (seed 0). The teacher reads the 'critic' group, the student the 'policy' one."""
+    agent = AgentCfg(runner="distillation", num_steps_per_env=steps, graphed_update=graphed,
+                     obs_groups={"student": ["policy"], "teacher": ["policy", "critic"]})
+    agent.actor.hidden_dims = (32, 16)
+    agent.actor.init_std = 0.1
+    agent.critic.hidden_dims = (32, 16)
+    agent.critic.init_std = 1.0
+    for k, v in distillation_overrides.items():
+        setattr(agent.distillation, k, v)
+    cfg = to_rsl_rl(agent)
+    cfg["multi_gpu"] = None
+    env = SimpleNamespace(num_envs=num_envs, num_actions=num_actions)
+    torch.manual_seed(0)
+    alg_class = GraphedDistillation if graphed else Distillation
+    alg = alg_class.construct_algorithm(synthetic_obs(num_envs, torch.Generator().manual_seed(1), device), env,
+                                        cfg, device)
+    alg.teacher_loaded = True  # the teacher's random weights are as good a target as any here
+    return alg
+
+
+def fill_rollout(alg, seed: int = 2) -> None:
+    """The same rollout for any algorithm built by ``build`` with the same sizes."""
+    st, device = alg.storage, alg.device
+    gen = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed + 1)  # the student's sampled actions in act()
+    for _ in range(st.num_transitions_per_env):
+        alg.act(synthetic_obs(st.num_envs, gen, device))
+        dones = (torch.rand(st.num_envs, generator=gen) < 0.1).float().to(device)
+        alg.process_env_step(synthetic_obs(st.num_envs, gen, device), torch.zeros(st.num_envs, device=device),
+                             dones, {"time_outs": torch.zeros(st.num_envs, device=device)})
+
+
+def parameters(alg) -> list[torch.Tensor]:
+    return [p.detach().clone() for p in alg.student.parameters()]
+
+
+def compare(device: str = "cpu", updates: int = 1, **build_kwargs) -> dict:
+    """Run ``updates`` updates of both algorithms on the same rollouts; their differences."""
+    algs = {name: build(name == "graphed", device, **build_kwargs) for name in ("rsl_rl", "graphed")}
+    start = parameters(algs["rsl_rl"])
+    out = {"device": device, "updates": updates}
+    for name, alg in algs.items():
+        for u in range(updates):
+            fill_rollout(alg, seed=2 + 10 * u)
+            losses = alg.update()
+        out[name] = {"losses": losses, "captured": getattr(alg, "_graph", None) is not None,
+                     "capture_error": getattr(alg, "capture_error", None)}
+    ref, ours = parameters(algs["rsl_rl"]), parameters(algs["graphed"])
+    out["max_weight_change"] = max((a - b).abs().max().item() for a, b in zip(ref, start))
+    out["max_weight_diff"] = max((a - b).abs().max().item() for a, b in zip(ref, ours))
+    out["algorithms"] = algs
+    return out
