@@ -66,11 +66,10 @@ def _timeit(fn, n: int, repeats: int, device: torch.device) -> float:
 
 
 def _ppo_timings(cfg, env, ppo_iters: int, repeats: int, physics_s: float) -> dict:
-    """Whole rsl-rl iterations and the update alone, with a fresh runner built from ``cfg``."""
-    from robot_rl.training.train import build_runner
-
+    """Whole rsl-rl iterations and the update alone, with a fresh runner built from ``cfg`` (for a
+    distillation task the ``ppo_*`` figures are its learner's: a distillation iteration)."""
     dev = env.device
-    runner = build_runner(cfg, env, run_dir=None)
+    runner = _runner(cfg, env, None)
     runner.learn(1)  # warm-up: allocations, first update (and compilation, where enabled)
     _sync(dev)
     t0 = time.perf_counter()
@@ -93,15 +92,24 @@ def _ppo_timings(cfg, env, ppo_iters: int, repeats: int, physics_s: float) -> di
     }
 
 
+def _runner(cfg, env, run_dir):
+    """rsl-rl's runner for ``cfg``; a distillation runner gets its (untrained) teacher marked as
+    loaded: its weights do not change what an iteration costs, and no checkpoint is needed."""
+    from robot_rl.training.train import build_runner
+
+    runner = build_runner(cfg, env, run_dir=run_dir)
+    if cfg.agent.runner == "distillation":
+        runner.alg.teacher_loaded = True
+    return runner
+
+
 def _logged_iteration_s(cfg, env, ppo_iters: int) -> float:
     """Seconds per iteration as a training run has them: with a log folder, so rsl-rl's logger
     (episode bookkeeping every env step, tensorboard scalars) run too. Timed between consecutive
     per-iteration log calls (median), which leaves out what a run does once (writer set-up, rsl-rl's
     git state, the final checkpoint) and, starting off the save interval, the periodic checkpoint."""
-    from robot_rl.training.train import build_runner
-
     with tempfile.TemporaryDirectory() as log_dir:
-        runner = build_runner(cfg, env, run_dir=Path(log_dir))
+        runner = _runner(cfg, env, Path(log_dir))
         stamps: list[float] = []
         log_iteration = runner.logger.log
 

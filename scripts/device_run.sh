@@ -24,7 +24,7 @@
 # RUN_CHECK=1: continue first runs gpu_check (graph vs eager, both graphed learners vs rsl-rl's) and
 # trains with agent.graphed_update=false unless it passes.
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also 3 / 6 solver iterations at 4096; 2: and the old 10 / 20.
-# SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
+# DISTILL_BENCH=1: also a distillation iteration at 4096 (GraphedDistillation vs rsl-rl's). SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
 # (RUN_DIR=<folder> reads them from elsewhere: tests/test_device_run.py).
@@ -100,6 +100,12 @@ if [ "$PHASE" = start ]; then
         && python scripts/device_bench_merge.py "${best:-default} $solver" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
         || { echo "solver variant $solver FAILED"; tail -n 5 $W/bench.log; }
     done
+  fi
+  if [ -n "${DISTILL_BENCH:-}" ] && [ "$(left)" -gt 150 ]; then  # the student stage: graphed vs rsl-rl's update
+    timeout 130 python scripts/benchmark.py --task G1-Stones-Distill --num-envs 4096 --steps 30 --repeats 2 \
+      --ppo-iters 2 --out $W/bench.json --update-variants "" "agent.graphed_update=false" > $W/bench.log 2>&1 \
+      && python scripts/device_bench_merge.py "distill" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
+      || { echo "distillation rows FAILED or cut"; tail -n 5 $W/bench.log; }
   fi
   python scripts/device_bench_merge.py --table "$OUT/bench_teacher.json"
   [ -z "${SKIP_CHECK:-}" ] && [ "$(left)" -gt 60 ] && timeout $(( $(left) < 100 ? $(left) - 10 : 100 )) python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1

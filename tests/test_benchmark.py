@@ -61,3 +61,15 @@ def test_merge_labels_rows_and_returns_the_fastest_learner_at_4096(tmp_path):
     assert (rate, learner) == (250e3, "agent.tf32_matmul=true")
     labels = [r["variant"] for r in json.loads(session.read_text())["results"]]
     assert labels == ["env.a=1", "env.a=1 agent.tf32_matmul=true", "env.a=1 agent.x=1"]
+
+
+def test_a_distillation_task_is_timed_with_its_own_learner():
+    """The student stage: 120 steps per iteration and the (graphed or rsl-rl) distillation update."""
+    bench = _load("benchmark")
+    rows = bench.bench_one("G1-Stones-Distill", 2, steps=1, repeats=1, ppo_iters=1, device="cpu",
+                           overrides=["agent.num_steps_per_env=6"],
+                           update_variants=("", "agent.graphed_update=true"))
+    assert all("error" not in r for r in rows), rows
+    steps_per_iteration = [r["ppo_env_steps_per_s"] * r["ppo_iteration_s"] / r["num_envs"] for r in rows]
+    assert steps_per_iteration == pytest.approx([6, 6])
+    assert all(r["ppo_update_s"] > 0 for r in rows)
