@@ -26,7 +26,6 @@ symmetry, mixed precision and multi-GPU runs are refused with a message that say
 
 from __future__ import annotations
 
-import logging
 from itertools import chain
 
 import torch
@@ -35,8 +34,6 @@ from torch import nn
 from rsl_rl.algorithms import PPO
 from robot_rl.training.step_graph import (CapturedStep, buffers_kept_in_place, make_optimizer_capturable,
                                           portable_optimizer_state)
-
-log = logging.getLogger(__name__)
 
 
 class GraphedPPO(PPO):
