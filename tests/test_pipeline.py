@@ -156,3 +156,23 @@ def test_the_graphed_learners_run_every_stage(tmp_path, monkeypatch):
     assert calls == ["GraphedPPO", "GraphedDistillation", "GraphedPPO"]  # one iteration per stage
     distill = torch.load(stages["distill"]["final_checkpoint"], weights_only=False)
     assert set(distill) >= {"student_state_dict", "teacher_state_dict", "optimizer_state_dict"}
+
+
+def test_a_session_records_the_code_it_started_with(tmp_path, monkeypatch):
+    """A commit made while a stage trains (hours on a CPU) must not be credited with its result:
+    each stage's provenance is taken before its training starts."""
+    import robot_rl.training.pipeline as pipeline
+
+    trained = []
+    real_train = pipeline.train
+
+    def train(*args, **kwargs):
+        trained.append(1)
+        return real_train(*args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "train", train)
+    monkeypatch.setattr(pipeline, "provenance", lambda device: {"device": "cpu", "commit": f"after {len(trained)} runs"})
+    folder = run_pipeline(PipelineCfg(root=str(tmp_path), common=COMMON))
+    stages = json.loads((folder / "pipeline.json").read_text())["stages"]
+    assert [stages[s]["sessions"][0]["commit"] for s in ("teacher", "distill", "finetune")] == \
+        ["after 0 runs", "after 1 runs", "after 2 runs"]

@@ -229,13 +229,14 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
         manifest.save()
         log.info("=== stage %s: task %s, %d iterations ===", stage, stage_cfg.task, stage_cfg.agent.max_iterations)
         from_iteration, started, t0 = entry.get("iterations", 0), time.strftime("%Y-%m-%d %H:%M:%S"), time.monotonic()
+        where = provenance(stage_cfg.device)  # the code that runs: taken before it runs, not after
         run_dir = train(stage_cfg, on_run_dir=lambda d, e=entry: (e.__setitem__("run_dir", str(d)), manifest.save()))
         reached = _record_final(entry, run_dir)
         # one record per invocation that trained this stage: a table's provenance (card, commit,
         # date, iterations, wall time) is the sum of these
         entry.setdefault("sessions", []).append({
             "started": started, "wall_s": round(time.monotonic() - t0, 1), "iterations": [from_iteration, reached],
-            "num_envs": stage_cfg.env.num_envs, **provenance(stage_cfg.device)})
+            "num_envs": stage_cfg.env.num_envs, **where})
         if reached >= stage_cfg.agent.max_iterations:
             entry["status"], entry["closed_by"] = "done", "max_iterations"
         elif budget is not None:
