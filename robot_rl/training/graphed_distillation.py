@@ -28,11 +28,11 @@ import torch
 from torch import nn
 
 from rsl_rl.algorithms import Distillation
-from robot_rl.training.step_graph import (CapturedStep, buffers_kept_in_place, make_optimizer_capturable,
-                                          portable_optimizer_state)
+from robot_rl.training.step_graph import (CapturedStep, HasCapturedStep, buffers_kept_in_place,
+                                          make_optimizer_capturable, portable_optimizer_state)
 
 
-class GraphedDistillation(Distillation):
+class GraphedDistillation(HasCapturedStep, Distillation):
     """``rsl_rl.algorithms.Distillation`` whose gradient step is captured once and replayed (CUDA)."""
 
     def __init__(self, student, teacher, storage, *args, optimizer: str = "adam", **kwargs) -> None:
@@ -59,15 +59,6 @@ class GraphedDistillation(Distillation):
         self._t = torch.zeros(self.gradient_length, dtype=torch.long, device=self.device)
         self._captured = CapturedStep(self._step, self.device, "distillation gradient step", "agent.graphed_update")
         self._bound: tuple | None = None
-
-    @property
-    def capture_error(self) -> str | None:
-        """Why the step's capture failed (None: not tried yet, or captured)."""
-        return self._captured.error
-
-    @property
-    def _graph(self) -> torch.cuda.CUDAGraph | None:
-        return self._captured.graph
 
     def _bind(self) -> None:
         """A re-allocated rollout buffer invalidates the captured graph (it reads by address)."""

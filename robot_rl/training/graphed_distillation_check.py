@@ -17,7 +17,7 @@ from rsl_rl.algorithms import Distillation
 
 from robot_rl.training.agent_cfg import AgentCfg, to_rsl_rl
 from robot_rl.training.graphed_distillation import GraphedDistillation
-from robot_rl.training.graphed_ppo_check import synthetic_obs
+from robot_rl.training.graphed_ppo_check import synthetic_obs, weight_differences
 
 
 def build(graphed: bool, device: str = "cpu", num_envs: int = 16, steps: int = 6, num_actions: int = 5,
@@ -70,8 +70,6 @@ def compare(device: str = "cpu", updates: int = 1, **build_kwargs) -> dict:
             losses = alg.update()
         out[name] = {"losses": losses, "captured": getattr(alg, "_graph", None) is not None,
                      "capture_error": getattr(alg, "capture_error", None)}
-    ref, ours = parameters(algs["rsl_rl"]), parameters(algs["graphed"])
-    out["max_weight_change"] = max((a - b).abs().max().item() for a, b in zip(ref, start))
-    out["max_weight_diff"] = max((a - b).abs().max().item() for a, b in zip(ref, ours))
+    out.update(weight_differences(start, parameters(algs["rsl_rl"]), parameters(algs["graphed"])))
     out["algorithms"] = algs
     return out

@@ -32,11 +32,11 @@ import torch
 from torch import nn
 
 from rsl_rl.algorithms import PPO
-from robot_rl.training.step_graph import (CapturedStep, buffers_kept_in_place, make_optimizer_capturable,
-                                          portable_optimizer_state)
+from robot_rl.training.step_graph import (CapturedStep, HasCapturedStep, buffers_kept_in_place,
+                                          make_optimizer_capturable, portable_optimizer_state)
 
 
-class GraphedPPO(PPO):
+class GraphedPPO(HasCapturedStep, PPO):
     """``rsl_rl.algorithms.PPO`` whose minibatch step is captured once and replayed (CUDA)."""
 
     def __init__(self, actor, critic, storage, *args, optimizer: str = "adam", **kwargs) -> None:
@@ -133,15 +133,6 @@ class GraphedPPO(PPO):
         nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
         self.optimizer.step()
         self._loss_sums += torch.stack([value_loss, surrogate_loss, entropy_mean]).detach()
-
-    @property
-    def capture_error(self) -> str | None:
-        """Why the step's capture failed (None: not tried yet, or captured)."""
-        return self._captured.error
-
-    @property
-    def _graph(self) -> torch.cuda.CUDAGraph | None:
-        return self._captured.graph
 
     # ---- rsl-rl's interface ------------------------------------------------------------------
 

@@ -74,8 +74,12 @@ def compare(device: str = "cpu", updates: int = 1, **build_kwargs) -> dict:
         out[name] = {"losses": losses, "learning_rate": float(alg.learning_rate),
                      "captured": getattr(alg, "_graph", None) is not None,
                      "capture_error": getattr(alg, "capture_error", None)}
-    ref, ours = parameters(algs["rsl_rl"]), parameters(algs["graphed"])
-    out["max_weight_change"] = max((a - b).abs().max().item() for a, b in zip(ref, start))
-    out["max_weight_diff"] = max((a - b).abs().max().item() for a, b in zip(ref, ours))
+    out.update(weight_differences(start, parameters(algs["rsl_rl"]), parameters(algs["graphed"])))
     out["algorithms"] = algs
     return out
+
+
+def weight_differences(start: list[torch.Tensor], ref: list[torch.Tensor], ours: list[torch.Tensor]) -> dict:
+    """How far rsl-rl's updates moved the weights, and how far the graphed learner's ended from them."""
+    return {"max_weight_change": max((a - b).abs().max().item() for a, b in zip(ref, start)),
+            "max_weight_diff": max((a - b).abs().max().item() for a, b in zip(ref, ours))}

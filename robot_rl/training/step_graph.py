@@ -89,6 +89,21 @@ class CapturedStep:
         graph.replay()  # the capture recorded this step's work without running it
 
 
+class HasCapturedStep:
+    """For a learner that owns a ``CapturedStep`` as ``self._captured``: what gpu_check reports."""
+
+    _captured: CapturedStep
+
+    @property
+    def capture_error(self) -> str | None:
+        """Why the step's capture failed (None: not tried yet, or captured)."""
+        return self._captured.error
+
+    @property
+    def _graph(self) -> torch.cuda.CUDAGraph | None:
+        return self._captured.graph
+
+
 @contextlib.contextmanager
 def buffers_kept_in_place(*modules: nn.Module):
     """Module buffers that the body re-assigns (rsl-rl's normaliser does ``self._std = sqrt(var)``)
