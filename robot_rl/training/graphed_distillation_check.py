@@ -17,7 +17,7 @@ from rsl_rl.algorithms import Distillation
 
 from robot_rl.training.agent_cfg import AgentCfg, to_rsl_rl
 from robot_rl.training.graphed_distillation import GraphedDistillation
-from robot_rl.training.graphed_ppo_check import synthetic_obs, weight_differences
+from robot_rl.training.graphed_ppo_check import compare_learners, synthetic_obs
 
 
 def build(graphed: bool, device: str = "cpu", num_envs: int = 16, steps: int = 6, num_actions: int = 5,
@@ -60,16 +60,5 @@ def parameters(alg) -> list[torch.Tensor]:
 
 
 def compare(device: str = "cpu", updates: int = 1, **build_kwargs) -> dict:
-    """Run ``updates`` updates of both algorithms on the same rollouts; their differences."""
-    algs = {name: build(name == "graphed", device, **build_kwargs) for name in ("rsl_rl", "graphed")}
-    start = parameters(algs["rsl_rl"])
-    out = {"device": device, "updates": updates}
-    for name, alg in algs.items():
-        for u in range(updates):
-            fill_rollout(alg, seed=2 + 10 * u)
-            losses = alg.update()
-        out[name] = {"losses": losses, "captured": getattr(alg, "_graph", None) is not None,
-                     "capture_error": getattr(alg, "capture_error", None)}
-    out.update(weight_differences(start, parameters(algs["rsl_rl"]), parameters(algs["graphed"])))
-    out["algorithms"] = algs
-    return out
+    """GraphedDistillation vs rsl-rl's Distillation (``compare_learners``)."""
+    return compare_learners(build, fill_rollout, parameters, device, updates, **build_kwargs)

@@ -61,22 +61,32 @@ def parameters(alg) -> list[torch.Tensor]:
     return [p.detach().clone() for p in list(alg.actor.parameters()) + list(alg.critic.parameters())]
 
 
-def compare(device: str = "cpu", updates: int = 1, **build_kwargs) -> dict:
-    """Run ``updates`` updates of both algorithms on the same rollouts; their differences."""
+def compare_learners(build, fill_rollout, parameters, device: str = "cpu", updates: int = 1,
+                     before_update=None, report=None, **build_kwargs) -> dict:
+    """rsl-rl's learner and its graphed twin (``build(graphed, device, **build_kwargs)``), each
+    given the same ``updates`` rollouts and updated; their losses, capture state and weights.
+    ``before_update(u)`` runs before update ``u`` of each; ``report(alg)`` adds per-learner figures."""
     algs = {name: build(name == "graphed", device, **build_kwargs) for name in ("rsl_rl", "graphed")}
     start = parameters(algs["rsl_rl"])
     out = {"device": device, "updates": updates}
     for name, alg in algs.items():
         for u in range(updates):
             fill_rollout(alg, seed=2 + 10 * u)
-            torch.manual_seed(4 + u)  # the minibatch permutation
+            if before_update is not None:
+                before_update(u)
             losses = alg.update()
-        out[name] = {"losses": losses, "learning_rate": float(alg.learning_rate),
-                     "captured": getattr(alg, "_graph", None) is not None,
-                     "capture_error": getattr(alg, "capture_error", None)}
+        out[name] = {"losses": losses, "captured": getattr(alg, "_graph", None) is not None,
+                     "capture_error": getattr(alg, "capture_error", None), **(report(alg) if report else {})}
     out.update(weight_differences(start, parameters(algs["rsl_rl"]), parameters(algs["graphed"])))
     out["algorithms"] = algs
     return out
+
+
+def compare(device: str = "cpu", updates: int = 1, **build_kwargs) -> dict:
+    """GraphedPPO vs rsl-rl's PPO (``compare_learners``), the same minibatch permutation for both."""
+    return compare_learners(build, fill_rollout, parameters, device, updates,
+                            before_update=lambda u: torch.manual_seed(4 + u),
+                            report=lambda alg: {"learning_rate": float(alg.learning_rate)}, **build_kwargs)
 
 
 def weight_differences(start: list[torch.Tensor], ref: list[torch.Tensor], ours: list[torch.Tensor]) -> dict:
