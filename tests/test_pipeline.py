@@ -105,6 +105,9 @@ def test_cli_rejects_a_budget_that_is_not_a_number():
 
     with pytest.raises(ConfigError, match="teacher.budget_s must be a number of seconds"):
         cmd_pipeline(["teacher.budget_s=ten"])
+    # reopen= is the pipeline's own key, not a config override passed to every stage
+    with pytest.raises(ConfigError, match="give resume=<folder> too"):
+        cmd_pipeline(["reopen=distill"])
 
 
 def test_reopen_trains_a_closed_stage_on_and_restarts_the_stages_after_it(tmp_path):
