@@ -8,11 +8,13 @@
 #       fastest learner: the teacher trains until the call's deadline and stops resumably.
 #       SKIP_TRAIN=1 stops after the checks; a later SKIP_BENCH=1 call on the same warm machine
 #       trains with the learner that call picked.
-#   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> <finetune_s>]
+#   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> [<finetune_s>]]
 #       the carried pipeline (.device/run/pipeline.tar.part.*, as the last call returned them)
-#       resumes. With teacher_s alone the teacher trains that long more and stays open. With all three, each stage gets its budget and is then
-#       closed (0 closes the teacher as it is), and the Table I evaluation of the last closed stage
-#       runs if time is left.
+#       resumes. With teacher_s alone the teacher trains that long more and stays open. With
+#       teacher_s and distill_s the teacher gets its budget and is closed (0: as it is), and the
+#       distillation trains distill_s more and stays open. With all three, each stage gets its
+#       budget and is then closed, and the Table I evaluation of the last closed stage runs if time
+#       is left.
 #
 # Everything worth keeping lands in $OUT (8 files at most): bench_teacher.json, gpu_check.json,
 # teacher_rollout.txt (continue: the teacher's last checkpoint rolled out, mean action and noisy),
@@ -153,6 +155,7 @@ PY
   fi
   echo "env variant of the run: '${best:-default}'"
   if [ -z "$DISTILL_S" ]; then budgets="teacher.max_time_s=$TEACHER_S"
+  elif [ -z "$FINETUNE_S" ]; then budgets="teacher.budget_s=$TEACHER_S distill.max_time_s=$DISTILL_S"
   else budgets="teacher.budget_s=$TEACHER_S distill.budget_s=$DISTILL_S finetune.budget_s=$FINETUNE_S"; fi
   python -m robot_rl pipeline resume=$folder ${REOPEN:+reopen=$REOPEN} env.num_envs=$NUM_ENVS $best $budgets \
     teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \

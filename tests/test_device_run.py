@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import shutil
@@ -62,6 +63,14 @@ def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
     rollout = (tmp_path / "outm" / "teacher_rollout.txt").read_text()
     assert rollout.count("terminations over") == 2, rollout
     parts = sorted((tmp_path / "outm").glob("pipeline.tar.part.*"))
+    # teacher closed, distillation trained and left open (the calls that wait for a walking student)
+    third = _run(["continue", "250", "0", "2"], tmp_path / "wd", tmp_path / "outd", run_dir=_carry(tmp_path, "outd0", parts))
+    assert third.returncode == 0, third.stdout[-2000:] + third.stderr[-2000:]
+    parts = sorted((tmp_path / "outd").glob("pipeline.tar.part.*"))
+    with tarfile.open(fileobj=io.BytesIO(b"".join(p.read_bytes() for p in parts))) as tar:
+        stages = json.load(tar.extractfile(next(n for n in tar.getnames() if n.endswith("pipeline.json"))))["stages"]
+    assert stages["teacher"]["status"] == "done" and stages["distill"]["status"] == "stopped"
+    assert "finetune" not in stages
     # then every stage closed: distillation, finetune, the Table I evaluation
     second = _run(["continue", "400", "0", "2", "2"], tmp_path / "w2", tmp_path / "out2",
                   run_dir=_carry(tmp_path, "carry", parts))
