@@ -162,3 +162,12 @@ def test_a_diverged_world_is_reset_and_kept_out_of_the_episode_figures(env):
     # only world 2's episode is in the means: off the lane, not stalled, and not 50 m back
     assert float(log["Episode_Termination/off_course_lateral"]) == pytest.approx(1.0)
     assert abs(float(log["Episode/distance_m"])) < 1.0
+
+
+def test_an_episode_log_is_left_out_when_only_broken_worlds_ended(env):
+    env.reset()
+    env.sim.data.qvel[3, :] = float("nan")
+    _, _, done, extras = env.step(torch.zeros(4, env.num_actions))
+    assert done.tolist() == [False, False, False, True]
+    assert not any(k.startswith("Episode") for k in extras["log"])  # not a success rate of 0
+    assert float(extras["log"]["Health/nonfinite_resets"]) >= 1

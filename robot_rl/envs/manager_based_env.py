@@ -220,9 +220,10 @@ class ManagerBasedRLEnv:
             # broken worlds end too, but their state (NaN, or flung kilometres) says nothing of the
             # policy: they are counted in Health/*, not averaged into the episode figures
             ok = ~self._broken_buf[reset_ids]
-            n_ok = ok.float().sum().clamp_min(1.0)
-            extras["log"].update({k: torch.where(ok, v[reset_ids].float(), 0.0).sum() / n_ok
-                                  for k, v in values.items()})
+            n_ok = ok.float().sum()
+            if n_ok > 0:  # (this path syncs anyway) no healthy episode ended: nothing to average
+                extras["log"].update({k: torch.where(ok, v[reset_ids].float(), 0.0).sum() / n_ok
+                                      for k, v in values.items()})
             extras["log"].update(self.terrain.log())
             self.reward_manager.reset(reset_ids)
             self._reset_envs(reset_ids, values["Episode/success_rate"][reset_ids])
