@@ -60,6 +60,10 @@ return_warp_cache() {  # at most 15 MB, as every returned file
     && echo "warp kernel cache returned ($(du -h "$W/warp_cache.tgz" | cut -f1))" || echo "warp kernel cache not returned"
 }
 
+graphed_confirmed() {  # did gpu_check pass both graphed learners against rsl-rl's (on this card)?
+  python -c "import json,sys; c=json.load(open('$OUT/gpu_check.json')); sys.exit(0 if c['graphed_update']['ok'] and c['graphed_distillation']['ok'] else 1)" 2>/dev/null
+}
+
 pack() {  # the pipeline folder with only the last checkpoint of each run, in 15 MB parts under $OUT
   local folder=${1%/}  # (a file that comes back is at most 16 MiB; the parts are rejoined with cat)
   (cd "$(dirname "$folder")" && name=$(basename "$folder") \
@@ -112,7 +116,7 @@ if [ "$PHASE" = start ]; then
   python scripts/device_bench_merge.py --table "$OUT/bench_teacher.json"
   [ -z "${SKIP_CHECK:-}" ] && [ "$(left)" -gt 60 ] && timeout $(( $(left) < 100 ? $(left) - 10 : 100 )) python scripts/gpu_check.py --num-envs 256 --steps 20 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
   # the graphed learners are on by default on CUDA: off unless gpu_check confirmed both
-  if [[ "$best" != *graphed_update=false* ]] && ! python -c "import json,sys; c=json.load(open('$OUT/gpu_check.json')); sys.exit(0 if c['graphed_update']['ok'] and c['graphed_distillation']['ok'] else 1)" 2>/dev/null; then
+  if [[ "$best" != *graphed_update=false* ]] && ! graphed_confirmed; then
     best="$(echo "$best" | sed 's/agent.graphed_update=true//') agent.graphed_update=false"; echo "$best" > "$ENV_VARIANT_FILE"
     echo "graphed learners not confirmed by gpu_check: training without them ('$best')"
   fi
@@ -148,7 +152,7 @@ PY
   best="$best ${EXTRA_OVERRIDES:-}"  # e.g. the learner an earlier bench picked: "$(cat /root/env_variant.txt)"
   if [ -n "${RUN_CHECK:-}" ]; then  # a fresh machine: confirm the graphed learners before training with them
     timeout 150 python scripts/gpu_check.py --num-envs 64 --steps 12 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
-    if ! python -c "import json,sys; c=json.load(open('$OUT/gpu_check.json')); sys.exit(0 if c['graphed_update']['ok'] and c['graphed_distillation']['ok'] else 1)" 2>/dev/null; then
+    if ! graphed_confirmed; then
       best="$best agent.graphed_update=false"; echo "graphed learners not confirmed by gpu_check: training without them"
     fi
     grep -E '"(ok|max_weight_diff|max_weight_change|captured)"' "$OUT/gpu_check.json" || tail -n 20 $W/gpu_check.log

@@ -9,15 +9,13 @@ the current weights.
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import torch
 
 from rsl_rl.algorithms import Distillation
 
-from robot_rl.training.agent_cfg import AgentCfg, to_rsl_rl
+from robot_rl.training.agent_cfg import AgentCfg
 from robot_rl.training.graphed_distillation import GraphedDistillation
-from robot_rl.training.graphed_ppo_check import compare_learners, synthetic_obs
+from robot_rl.training.graphed_ppo_check import compare_learners, construct, synthetic_obs
 
 
 def build(graphed: bool, device: str = "cpu", num_envs: int = 16, steps: int = 6, num_actions: int = 5,
@@ -32,13 +30,7 @@ def build(graphed: bool, device: str = "cpu", num_envs: int = 16, steps: int = 6
     agent.critic.init_std = 1.0
     for k, v in distillation_overrides.items():
         setattr(agent.distillation, k, v)
-    cfg = to_rsl_rl(agent)
-    cfg["multi_gpu"] = None
-    env = SimpleNamespace(num_envs=num_envs, num_actions=num_actions)
-    torch.manual_seed(0)
-    alg_class = GraphedDistillation if graphed else Distillation
-    alg = alg_class.construct_algorithm(synthetic_obs(num_envs, torch.Generator().manual_seed(1), device), env,
-                                        cfg, device)
+    alg = construct(GraphedDistillation if graphed else Distillation, agent, num_envs, num_actions, device)
     alg.teacher_loaded = True  # the teacher's random weights are as good a target as any here
     return alg
 

@@ -35,11 +35,16 @@ def build(graphed: bool, device: str = "cpu", num_envs: int = 16, steps: int = 6
     agent.obs_groups = {"actor": ["policy"], "critic": ["policy", "critic"]}
     for k, v in ppo_overrides.items():
         setattr(agent.ppo, k, v)
+    return construct(GraphedPPO if graphed else PPO, agent, num_envs, num_actions, device)
+
+
+def construct(alg_class, agent: AgentCfg, num_envs: int, num_actions: int, device: str):
+    """``alg_class`` built by rsl-rl's own ``construct_algorithm`` from ``agent`` for a synthetic
+    task (observations of ``synthetic_obs``); model weights from seed 0, so both learners match."""
     cfg = to_rsl_rl(agent)
     cfg["multi_gpu"] = None
     env = SimpleNamespace(num_envs=num_envs, num_actions=num_actions)
     torch.manual_seed(0)
-    alg_class = GraphedPPO if graphed else PPO
     return alg_class.construct_algorithm(synthetic_obs(num_envs, torch.Generator().manual_seed(1), device), env, cfg, device)
 
 
