@@ -133,3 +133,13 @@ def test_resume_of_a_folder_without_config_says_what_to_do(tmp_path):
     (run / "config.yaml").unlink()
     with pytest.raises(ConfigError, match="no config.yaml"):
         resolve_train_cfg([], [f"resume={run}", "device=cpu"])
+
+
+def test_two_runs_started_in_the_same_second_get_their_own_folders(tmp_path, monkeypatch):
+    import time as time_module
+
+    from robot_rl.training.train import make_run_dir
+    monkeypatch.setattr(time_module, "strftime", lambda fmt, *a: "2026-01-01_00-00-00")
+    first, second = make_run_dir(_cfg(tmp_path)), make_run_dir(_cfg(tmp_path))
+    assert first != second and first.is_dir() and second.is_dir()
+    assert second.name == first.name + "_1"

@@ -147,9 +147,18 @@ def make_run_dir(cfg: TrainCfg) -> Path:
         return ckpt.parent
     stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
     name = stamp + (f"_{cfg.run_name}" if cfg.run_name else "")
-    run_dir = Path(cfg.log_root) / (cfg.agent.experiment_name or cfg.task) / name
-    run_dir.mkdir(parents=True, exist_ok=False)
-    return run_dir
+    parent = Path(cfg.log_root) / (cfg.agent.experiment_name or cfg.task)
+    parent.mkdir(parents=True, exist_ok=True)
+    # a second run started within the same second (a pipeline stage restarted at once) gets a
+    # numbered sibling; mkdir without exist_ok is the atomic claim of the name
+    for attempt in range(1000):
+        run_dir = parent / (name if attempt == 0 else f"{name}_{attempt}")
+        try:
+            run_dir.mkdir()
+            return run_dir
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"{parent}: no free run folder name for {name}")
 
 
 def build_runner(cfg: TrainCfg, env: ManagerBasedRLEnv, run_dir: Path | None):
