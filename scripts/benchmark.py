@@ -79,9 +79,11 @@ def _ppo_timings(cfg, env, ppo_iters: int, repeats: int, physics_s: float) -> di
     # the update alone, on the rollout left in storage
     update_s = _timeit(runner.alg.update, 1, max(repeats, 2), dev)
     n_steps = cfg.agent.num_steps_per_env
+    sections = _iteration_sections(runner, env)
     del runner
     logged_s = _logged_iteration_s(cfg, env, ppo_iters)
     return {
+        "sections_ms": sections,
         "ppo_iteration_s": iter_s,
         "ppo_env_steps_per_s": n_steps * env.num_envs / iter_s,
         "ppo_logged_iteration_s": logged_s,
@@ -90,6 +92,38 @@ def _ppo_timings(cfg, env, ppo_iters: int, repeats: int, physics_s: float) -> di
         "ppo_floor_s": n_steps * physics_s + update_s,
         "ppo_vs_floor": (n_steps * physics_s + update_s) / iter_s,
     }
+
+
+def _iteration_sections(runner, env) -> dict[str, float]:
+    """One more iteration with every part timed as the device runs it (``SectionClock``): the
+    learner's act / process_env_step / compute_returns / update, and inside each env step the
+    action processing, physics, the three graphs, the kinematics refresh after resets, and the
+    step's own remainder. Milliseconds per iteration; ``unattributed`` is the iteration's time
+    outside the learner's sections and env steps (the runner's loop, rsl-rl's bookkeeping);
+    ``vecenv_step/rest`` is the adapter's own part of a step (observation copies)."""
+    from robot_rl.utils.section_clock import SectionClock
+
+    clock = SectionClock(env.device)
+    for attr in ("act", "process_env_step", "compute_returns", "update"):
+        if hasattr(runner.alg, attr):
+            clock.wrap(runner.alg, attr, attr)
+    clock.wrap(runner.env, "step", "vecenv_step")  # rsl-rl's adapter: observation copies around env.step
+    clock.wrap(env, "step", "env_step")
+    clock.wrap(env.action_manager, "process", "env_step/action")
+    clock.wrap(env.sim, "step", "env_step/physics")
+    clock.wrap(env.sim, "forward_kinematics", "env_step/refresh")
+    clock.wrap(env, "_run", lambda name, fn: f"env_step/{name}")
+    with clock.timing():
+        runner.learn(1)
+    t = clock.totals()
+    ms = {k: 1e3 * v for k, v in t.items() if not k.startswith("calls/")}
+    parts = [k for k in ms if k.startswith("env_step/")]
+    ms["env_step/rest"] = ms["env_step"] - sum(ms[k] for k in parts)
+    ms["vecenv_step/rest"] = ms["vecenv_step"] - ms["env_step"]
+    top = [k for k in ("act", "vecenv_step", "process_env_step", "compute_returns", "update") if k in ms]
+    ms["unattributed"] = ms["total"] - sum(ms[k] for k in top)
+    ms["env_steps"] = t.get("calls/env_step", 0)
+    return ms
 
 
 def _runner(cfg, env, run_dir):
@@ -279,6 +313,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['ppo_logged_env_steps_per_s'] / 1e3:>10.1f} "
               f"{100 * r['ppo_vs_floor']:>6.0f}% {r['max_contacts_per_world']:>7} {r['max_constraints_per_world']:>7} "
               f"{r['overflow_resets']:>5.0f}  {r['agent_variant'] or 'as configured'}")
+        sec = r.get("sections_ms", {})
+        print("        ms per iteration: " + ", ".join(f"{k} {v:.1f}" for k, v in sec.items() if k != "env_steps"))
     return 0
 
 

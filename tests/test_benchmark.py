@@ -73,3 +73,38 @@ def test_a_distillation_task_is_timed_with_its_own_learner():
     steps_per_iteration = [r["ppo_env_steps_per_s"] * r["ppo_iteration_s"] / r["num_envs"] for r in rows]
     assert steps_per_iteration == pytest.approx([6, 6])
     assert all(r["ppo_update_s"] > 0 for r in rows)
+
+
+def test_each_variant_reports_where_its_iteration_went(rows):
+    """The section breakdown covers the iteration: one env step per rollout step, every part of the
+    env step timed, and the parts add up to their parents (on the CPU, wall time)."""
+    s = rows[1]["sections_ms"]
+    assert s["env_steps"] == 8
+    for key in ("act", "process_env_step", "compute_returns", "update", "env_step/physics",
+                "env_step/post_physics", "env_step/observations", "env_step/action"):
+        assert s[key] > 0, key
+    assert s["env_step/rest"] >= 0 and s["vecenv_step/rest"] >= 0 and s["unattributed"] >= 0
+    top = s["act"] + s["vecenv_step"] + s["process_env_step"] + s["compute_returns"] + s["update"]
+    assert top + s["unattributed"] == pytest.approx(s["total"])
+    assert s["total"] <= 1e3 * rows[1]["ppo_iteration_s"] * 3  # one iteration, not several
+
+
+def test_section_clock_restores_what_it_wrapped():
+    from robot_rl.utils.section_clock import SectionClock
+
+    class Thing:
+        def f(self, x):
+            return 2 * x
+
+    thing, other = Thing(), Thing()
+    other.f = lambda x: 3 * x  # an instance attribute of its own
+    clock = SectionClock("cpu")
+    clock.wrap(thing, "f", lambda x: f"f{x}")
+    clock.wrap(other, "f", "g")
+    with clock.timing():
+        assert thing.f(1) == 2 and thing.f(2) == 4 and other.f(1) == 3
+    assert "f" not in vars(thing) and other.f(1) == 3
+    t = clock.totals()
+    assert t["calls/f1"] == t["calls/f2"] == t["calls/g"] == 1 and t["total"] >= t["f1"] + t["f2"]
+    with pytest.raises(AttributeError, match="no attribute"):
+        clock.wrap(thing, "missing", "m")
