@@ -26,6 +26,7 @@
 # RUN_CHECK=1: continue first runs gpu_check (graph vs eager, both graphed learners vs rsl-rl's) and
 # trains with agent.graphed_update=false unless it passes.
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also 3 / 6 solver iterations at 4096; 2: and the old 10 / 20.
+# BENCH_DEFAULT_ONLY=1: two learners (the defaults, rsl-rl's update) instead of three. SKIP_COMPILE_RESETS=1: no env.compile_resets row.
 # DISTILL_BENCH=1: also a distillation iteration at 4096 (GraphedDistillation vs rsl-rl's). SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
@@ -79,16 +80,18 @@ if [ "$PHASE" = start ]; then
   # TF32 + rsl-rl's torch.compile of the models, the CUDA-graphed update (GraphedPPO) without and
   # with TF32. The first build also compiles warp's kernels.
   best=""
+  learners=("" "agent.graphed_update=false" "agent.graphed_update=false agent.tf32_matmul=false")
+  [ -n "${BENCH_DEFAULT_ONLY:-}" ] && learners=("" "agent.graphed_update=false")  # the defaults and rsl-rl's update
   timeout $(( $(left) < 330 ? $(left) - 10 : 330 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 \
     --steps 30 --repeats 3 --ppo-iters 3 --out $W/bench.json \
-    --update-variants "" "agent.graphed_update=false" "agent.graphed_update=false agent.tf32_matmul=false" \
+    --update-variants "${learners[@]}" \
       > $W/bench.log 2>&1 \
     && read -r best_rate best <<< "$(python scripts/device_bench_merge.py default $W/bench.json "$OUT/bench_teacher.json")" \
     && echo "fastest learner: '${best:-as configured}' ($best_rate env steps/s)" \
     || { echo "4096 benchmark FAILED"; tail -n 15 $W/bench.log; best=""; }
   echo "$best" > "$ENV_VARIANT_FILE"
   # the reset graph's course arithmetic compiled (env.compile_resets, off until measured), fastest learner
-  [ "$(left)" -gt 150 ] && timeout 120 python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 --steps 30 --repeats 3 \
+  [ -z "${SKIP_COMPILE_RESETS:-}" ] && [ "$(left)" -gt 150 ] && timeout 120 python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 --steps 30 --repeats 3 \
     --ppo-iters 3 --out $W/bench.json $best env.compile_resets=true > $W/bench.log 2>&1 \
     && python scripts/device_bench_merge.py "env.compile_resets=true ${best}" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
     || { echo "compile_resets row FAILED or skipped"; tail -n 15 $W/bench.log; }
@@ -107,9 +110,9 @@ if [ "$PHASE" = start ]; then
         || { echo "solver variant $solver FAILED"; tail -n 5 $W/bench.log; }
     done
   fi
-  if [ -n "${DISTILL_BENCH:-}" ] && [ "$(left)" -gt 150 ]; then  # the student stage: graphed vs rsl-rl's update
-    timeout 130 python scripts/benchmark.py --task G1-Stones-Distill --num-envs 4096 --steps 30 --repeats 2 \
-      --ppo-iters 2 --out $W/bench.json --update-variants "" "agent.graphed_update=false" > $W/bench.log 2>&1 \
+  if [ -n "${DISTILL_BENCH:-}" ] && [ "$(left)" -gt 110 ]; then  # the student stage: graphed vs rsl-rl's update
+    timeout $(( $(left) - 55 < 130 ? $(left) - 55 : 130 )) python scripts/benchmark.py --task G1-Stones-Distill --num-envs 4096 --steps 30 --repeats 2 \
+      --ppo-iters 1 --out $W/bench.json --update-variants "" "agent.graphed_update=false" > $W/bench.log 2>&1 \
       && python scripts/device_bench_merge.py "distill" $W/bench.json "$OUT/bench_teacher.json" > /dev/null \
       || { echo "distillation rows FAILED or cut"; tail -n 5 $W/bench.log; }
   fi
