@@ -26,6 +26,7 @@ import torch
 from robot_rl.assets import g1
 from robot_rl.envs.managers.action_manager import ActionCfg, ActionManager
 from robot_rl.envs.managers.command_manager import CommandManager, VelocityCommandCfg
+from robot_rl.envs.managers.curriculum_manager import CurriculumManager, CurriculumTermCfg
 from robot_rl.envs.managers.episode_stats import EpisodeStats
 from robot_rl.envs.managers.event_manager import EventManager, EventTermCfg
 from robot_rl.envs.managers.observation_manager import ObservationManager, ObsGroupCfg
@@ -86,6 +87,10 @@ class EnvCfg:
 
     events: dict[str, EventTermCfg] = field(default_factory=dict)
     """Startup, reset and interval events by name."""
+
+    curriculum: dict[str, CurriculumTermCfg] = field(default_factory=dict)
+    """Settings that change with training progress, by name (e.g. the finetune's observation noise
+    ramp); called once per env step. The terrain level curriculum is ``levels``."""
 
     capture_graphs: bool = True
     """On the GPU, run the fixed-shape parts of a step as captured CUDA graphs (off: eager, for debugging)."""
@@ -161,6 +166,7 @@ class ManagerBasedRLEnv:
         self.reward_manager = RewardManager(cfg.rewards, self)
         self.event_manager = EventManager(cfg.events, self)
         self.observation_manager = ObservationManager(cfg.observations, self)
+        self.curriculum_manager = CurriculumManager(cfg.curriculum, self)
 
         self.event_manager.apply("startup")
         self.obs_buf = {k: torch.zeros(n, d, device=dev) for k, d in self.observation_manager.group_dims.items()}
@@ -208,6 +214,7 @@ class ManagerBasedRLEnv:
         self.action_manager.process(action)
         self.sim.step()
         self.common_step_counter += 1
+        self.curriculum_manager.update()  # host-side; writes settings the graphs read in place
         self._run("post_physics", self._post_physics)
         if self.masked_resets:
             return self._finish_step_masked()
@@ -240,6 +247,7 @@ class ManagerBasedRLEnv:
                "Health/nonfinite_resets": self._health_counts["nonfinite"]}
         if self.reference is not None:
             out.update(self.reference.log())
+        out.update(self.curriculum_manager.log())
         return out
 
     def _finish(self, extras: dict):

@@ -201,6 +201,9 @@ def train(cfg: TrainCfg, on_run_dir=None) -> Path | None:
         runner.load(str(ckpt), map_location=str(env.device))
         start_it = runner.current_learning_iteration + 1
         runner.current_learning_iteration = start_it
+        # step-driven curricula (the finetune's noise ramp) go on where the run stopped
+        env.common_step_counter = start_it * cfg.agent.num_steps_per_env
+        env.curriculum_manager.update()
         log.info("resumed from %s at iteration %d", ckpt, start_it)
     elif cfg.init_checkpoint:
         ckpt = resolve_checkpoint(cfg.init_checkpoint)

@@ -49,12 +49,34 @@ class ObservationManager:
         self._memo_keys = {id(term): (tc.func, repr(sorted(tc.params.items()))) if term.stateless else None
                            for terms in self.groups.values() for term, tc in terms}
         self._dims: dict[str, int] | None = None
+        # noise multiplier per group: a 0-dim device tensor the captured observation graph reads,
+        # changed in place (a curriculum term ramps it); the float copy avoids rewriting an equal value
+        self._noise_scale = {g: torch.ones((), device=env.device) for g in cfg}
+        self._noise_scale_value = {g: 1.0 for g in cfg}
+
+    def set_noise_scale(self, group: str, value: float) -> None:
+        """Scale every noise half-width of ``group`` by ``value`` in [0, 1] (1: the configured noise)."""
+        if group not in self.cfg:
+            raise KeyError(f"no observation group {group!r} to scale the noise of; groups: {sorted(self.cfg)}")
+        if not self.cfg[group].enable_noise:
+            raise ValueError(f"observation group {group!r} has enable_noise=False: a noise scale would do "
+                             "nothing; enable the group's noise or drop the curriculum term")
+        if not 0.0 <= value <= 1.0:
+            raise ValueError(f"noise scale of {group!r} must be in [0, 1], got {value}")
+        if value != self._noise_scale_value[group]:
+            self._noise_scale[group].fill_(value)
+            self._noise_scale_value[group] = value
+
+    def noise_scale(self, group: str) -> float:
+        """The multiplier now applied to ``group``'s noise."""
+        return self._noise_scale_value[group]
 
     def compute(self) -> dict[str, torch.Tensor]:
         out = {}
         memo: dict[tuple, torch.Tensor] = {}
         for group, terms in self.groups.items():
             noisy = self.cfg[group].enable_noise
+            scale = self._noise_scale[group]
             parts = []
             for term, tc in terms:
                 key = self._memo_keys[id(term)]
@@ -65,7 +87,7 @@ class ObservationManager:
                     if key is not None:
                         memo[key] = x
                 if noisy and tc.noise > 0.0:
-                    x = x + (torch.rand_like(x) * 2.0 - 1.0) * tc.noise
+                    x = x + (torch.rand_like(x) * 2.0 - 1.0) * (scale * tc.noise)
                 if tc.clip is not None:
                     x = x.clamp(-tc.clip, tc.clip)
                 if tc.scale != 1.0:

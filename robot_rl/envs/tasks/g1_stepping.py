@@ -16,6 +16,7 @@ enter it once (the teacher's two stone deltas), not again as absolute positions.
 from __future__ import annotations
 
 from robot_rl.envs.manager_based_env import EnvCfg
+from robot_rl.envs.managers.curriculum_manager import CurriculumTermCfg
 from robot_rl.envs.managers.observation_manager import ObsGroupCfg, ObsTermCfg
 from robot_rl.envs.managers.reward_manager import RewardTermCfg
 from robot_rl.envs.tasks.g1_velocity import (
@@ -96,6 +97,10 @@ def g1_stones_finetune_cfg() -> EnvCfg:
     cfg = _stepping_base()
     cfg.levels.mode = "curriculum"
     cfg.observations["policy"].enable_noise = True
+    # the noise rises from 0 over the first 600 iterations (24 steps each): at full noise from the
+    # start the distilled student falls on most level-0 courses (docs/training.md)
+    cfg.curriculum["policy_noise"] = CurriculumTermCfg(
+        func="observation_noise_ramp", params={"group": "policy", "ramp_steps": 600 * 24})
     return cfg
 
 
