@@ -54,9 +54,17 @@ def cmd_pipeline(args: list[str]) -> int:
     _, overrides = _split_args(args)
     cfg = PipelineCfg()
     for o in overrides:
-        key, value = o.split("=", 1)
+        # "~key" deletes and "+key=value" adds (robot_rl.config); the op stays in front of the key
+        # a stage override passes on: "~finetune.env.curriculum.x" -> finetune's "~env.curriculum.x"
+        op = o[0] if o[:1] in ("~", "+") else ""
+        key, eq, value = o[len(op):].partition("=")
         head, _, rest = key.partition(".")
-        if key in ("variant", "root", "resume", "reopen"):
+        if op or not eq:
+            if head in STAGES and rest:
+                cfg.stage_overrides.setdefault(head, []).append(f"{op}{rest}{eq}{value}")
+            else:
+                cfg.common.append(o)  # apply_overrides explains what is wrong with it, if anything
+        elif key in ("variant", "root", "resume", "reopen"):
             setattr(cfg, key, value)
         elif head in STAGES and rest == "budget_s":
             try:

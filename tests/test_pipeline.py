@@ -179,3 +179,22 @@ def test_a_session_records_the_code_it_started_with(tmp_path, monkeypatch):
     stages = json.loads((folder / "pipeline.json").read_text())["stages"]
     assert [stages[s]["sessions"][0]["commit"] for s in ("teacher", "distill", "finetune")] == \
         ["after 0 runs", "after 1 runs", "after 2 runs"]
+
+
+def test_stage_overrides_may_delete_or_add_keys(monkeypatch):
+    """``~finetune.<key>`` deletes a key of the finetune's config only (e.g. its noise ramp), and
+    ``+finetune.<key>=v`` adds one; both reach that stage's config and no other."""
+    from robot_rl import cli
+    from robot_rl.training import pipeline
+    from robot_rl.training.train import resolve_train_cfg
+
+    seen = {}
+    monkeypatch.setattr(pipeline, "run_pipeline", lambda cfg: seen.setdefault("cfg", cfg))
+    cli.cmd_pipeline(["~finetune.env.curriculum.policy_noise", "finetune.env.observations.policy.enable_noise=false",
+                      "+finetune.env.curriculum.policy_noise.params.start_steps=5", "env.num_envs=2"])
+    cfg = seen["cfg"]
+    assert cfg.stage_overrides["finetune"][:2] == ["~env.curriculum.policy_noise",
+                                                   "env.observations.policy.enable_noise=false"]
+    assert cfg.common == ["env.num_envs=2"] and "teacher" not in cfg.stage_overrides
+    ft = resolve_train_cfg([], ["task=G1-Stones-Finetune", *cfg.stage_overrides["finetune"][:2]])
+    assert ft.env.curriculum == {} and not ft.env.observations["policy"].enable_noise
