@@ -143,3 +143,23 @@ def test_two_runs_started_in_the_same_second_get_their_own_folders(tmp_path, mon
     first, second = make_run_dir(_cfg(tmp_path)), make_run_dir(_cfg(tmp_path))
     assert first != second and first.is_dir() and second.is_dir()
     assert second.name == first.name + "_1"
+
+
+def test_a_frozen_actor_normaliser_keeps_the_statistics_it_was_loaded_with(tmp_path):
+    """agent.actor.freeze_normalizer (the finetune's setting): the actor's input statistics stay
+    those of the init checkpoint while the critic's go on learning; unfrozen, both move."""
+    first = train(_cfg(tmp_path / "a"))
+    init = torch.load(latest_checkpoint(first), weights_only=False)
+    runs = {flag: train(_cfg(tmp_path / flag, f"init_checkpoint={latest_checkpoint(first)}",
+                             f"agent.actor.freeze_normalizer={flag}")) for flag in ("true", "false")}
+    after = {flag: torch.load(latest_checkpoint(run), weights_only=False) for flag, run in runs.items()}
+    key = "obs_normalizer._mean"
+    assert torch.equal(after["true"]["actor_state_dict"][key], init["actor_state_dict"][key])
+    assert after["true"]["actor_state_dict"]["obs_normalizer.count"] == init["actor_state_dict"]["obs_normalizer.count"]
+    assert not torch.equal(after["true"]["critic_state_dict"][key], init["critic_state_dict"][key])
+    assert not torch.equal(after["false"]["actor_state_dict"][key], init["actor_state_dict"][key])
+
+
+def test_the_finetune_freezes_its_actor_normaliser():
+    cfg = resolve_train_cfg([], ["task=G1-Stones-Finetune"])
+    assert cfg.agent.actor.freeze_normalizer and not cfg.agent.critic.freeze_normalizer

@@ -19,6 +19,13 @@ class PolicyCfg:
     obs_normalization: bool = True
     """Running mean/std normalisation of the model's inputs."""
 
+    freeze_normalizer: bool = False
+    """Keep the input statistics the model was loaded with (init or resumed checkpoint) instead of
+    updating them from new rollouts. The finetune sets it for its actor: the distilled student's
+    statistics come from the distillation's rollouts (last-action std ~20), and updating them from
+    4096 worlds' PPO rollouts replaces them within ~60 iterations, rescaling the student's inputs
+    up to 20x outside PPO's trust region (the H100 finetune of the sixth session diverged so)."""
+
     init_std: float | None = 1.0
     """Initial action std of a Gaussian output; None for deterministic models (critic)."""
 

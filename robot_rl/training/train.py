@@ -174,6 +174,22 @@ def build_runner(cfg: TrainCfg, env: ManagerBasedRLEnv, run_dir: Path | None):
     return runner_cls(vec, rsl_cfg, log_dir=str(run_dir) if run_dir else None, device=str(env.device))
 
 
+def freeze_loaded_normalizers(runner, agent: AgentCfg) -> None:
+    """Stop the input normalisers of the models whose ``PolicyCfg.freeze_normalizer`` is set from
+    learning further: rsl-rl's ``EmpiricalNormalization`` learns only while its sample count is
+    below ``until``, so ``until`` becomes the count the loaded weights came with."""
+    models = {"actor": agent.actor, "critic": agent.critic}
+    for name, pcfg in models.items():
+        if not pcfg.freeze_normalizer:
+            continue
+        model = getattr(runner.alg, name if agent.runner == "ppo" else {"actor": "student", "critic": "teacher"}[name])
+        norm = getattr(model, "obs_normalizer", None)
+        if norm is None or not hasattr(norm, "until"):
+            raise ConfigError(f"agent.{name}.freeze_normalizer=true needs agent.{name}.obs_normalization=true")
+        norm.until = int(norm.count)
+        log.info("%s input normaliser frozen at %d samples", name, norm.until)
+
+
 def train(cfg: TrainCfg, on_run_dir=None) -> Path | None:
     """Run (or continue) one training run; returns the run folder (None on ranks other than 0).
 
@@ -213,6 +229,7 @@ def train(cfg: TrainCfg, on_run_dir=None) -> Path | None:
         runner.load(str(ckpt), load_cfg=load_cfg, strict=True, map_location=str(env.device))
         runner.current_learning_iteration = 0
         log.info("initialised weights from %s", ckpt)
+    freeze_loaded_normalizers(runner, cfg.agent)
     remaining = cfg.agent.max_iterations - start_it
     if remaining <= 0:
         log.info("nothing to do: run already at %d of %d iterations", start_it, cfg.agent.max_iterations)

@@ -118,6 +118,8 @@ def distill_agent_cfg() -> AgentCfg:
 
 
 def finetune_agent_cfg() -> AgentCfg:
+    """The distilled student as PPO actor, its input statistics frozen (``PolicyCfg.freeze_normalizer``)."""
     return AgentCfg(runner="ppo", max_iterations=16000, num_steps_per_env=24,
                     obs_groups={"actor": ["policy"], "critic": ["critic"]},
+                    actor=PolicyCfg(freeze_normalizer=True),
                     ppo=PPOCfg(learning_rate=1e-4, entropy_coef=0.003, clip_param=0.1))
