@@ -16,7 +16,8 @@ Writes into ``--out`` (default ``<run>/exported``):
 
 Both exported models are checked against the eager rsl-rl policy on observations from the env
 and on random ones around the normaliser's statistics; the largest absolute action difference of
-each is printed, and any above ``--atol`` (default 1e-5) raises ``ExportMismatchError``.
+each is printed, and any above ``--atol`` (default 1e-5) times the largest eager action (at least
+1: float32 round-off grows with the outputs) raises ``ExportMismatchError``.
 """
 
 from __future__ import annotations
@@ -163,11 +164,14 @@ def export_policy(checkpoint: str | Path, out_dir: str | Path | None = None, ato
     session = ort.InferenceSession(str(files["onnx"]), providers=["CPUExecutionProvider"])
     onnx_out = torch.from_numpy(session.run(None, {"obs": x.numpy().astype(np.float32)})[0])
     diffs = {"torchscript": float((jit_out - eager).abs().max()), "onnx": float((onnx_out - eager).abs().max())}
+    # float32 round-off grows with the outputs: random inputs can drive a policy's actions to ~10
+    tolerance = atol * max(1.0, float(eager.abs().max()))
     log.info("export check on %d observations: max |torchscript - eager| = %.3e, max |onnx - eager| = %.3e "
-             "(tolerance %.0e)", x.shape[0], diffs["torchscript"], diffs["onnx"], atol)
-    bad = {k: v for k, v in diffs.items() if not v <= atol}
+             "(tolerance %.1e = %.0e x largest action)", x.shape[0], diffs["torchscript"], diffs["onnx"],
+             tolerance, atol)
+    bad = {k: v for k, v in diffs.items() if not v <= tolerance}
     if bad:
-        raise ExportMismatchError(f"exported policy differs from the eager one: {bad} > {atol}")
+        raise ExportMismatchError(f"exported policy differs from the eager one: {bad} > {tolerance:.1e}")
     log.info("exported %s (obs %d -> actions %d) to %s", loaded.checkpoint, layout["obs_dim"], layout["action_dim"],
              out_dir)
     return ExportResult(out_dir=out_dir, files=files, max_abs_diff=diffs, layout=layout)
@@ -178,7 +182,7 @@ def build_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("checkpoint", help="model_<it>.pt or a run folder (latest checkpoint)")
     p.add_argument("--out", default=None, help="output folder (default <run>/exported)")
-    p.add_argument("--atol", type=float, default=1e-5, help="largest allowed |exported - eager| action difference")
+    p.add_argument("--atol", type=float, default=1e-5, help="largest allowed |exported - eager| action difference, per unit of the largest action (at least 1)")
     p.add_argument("--num-random", type=int, default=256, help="random observations in the check")
     p.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE", help="changes to the run's config")
     return p
