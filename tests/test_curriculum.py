@@ -80,3 +80,16 @@ def test_a_resumed_run_continues_the_ramp_where_it_stopped(tmp_path):
     train(_finetune_cfg(*common, f"resume={run}", "agent.max_iterations=3"))
     logged = dict(plot.load_scalars(run)["Curriculum/policy_noise"])
     assert logged[0] == pytest.approx(0.125) and logged[2] == pytest.approx(0.525)
+
+
+def test_a_finetune_checkpoint_is_evaluated_without_its_curriculum():
+    """The evaluation protocol turns the noise off; the noise ramp of the finetune's config must go
+    with it (it refuses to scale a group without noise) -- evaluate, play and export build this env."""
+    from robot_rl.tools.loading import evaluation_env_cfg
+
+    cfg = evaluation_env_cfg(_finetune_cfg().env, 2)
+    assert cfg.curriculum == {} and not cfg.observations["policy"].enable_noise
+    env = ManagerBasedRLEnv(cfg, device="cpu")
+    obs = env.observation_manager.compute()["policy"]
+    assert torch.equal(obs, env.observation_manager.compute()["policy"])
+    env.close()

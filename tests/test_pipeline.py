@@ -198,3 +198,15 @@ def test_stage_overrides_may_delete_or_add_keys(monkeypatch):
     assert cfg.common == ["env.num_envs=2"] and "teacher" not in cfg.stage_overrides
     ft = resolve_train_cfg([], ["task=G1-Stones-Finetune", *cfg.stage_overrides["finetune"][:2]])
     assert ft.env.curriculum == {} and not ft.env.observations["policy"].enable_noise
+
+
+def test_an_explicit_commit_wins_over_the_trees_git_state(monkeypatch):
+    """The GPU machine's copy of the tree answered ``git rev-parse`` with an older session's commit;
+    ROBOT_RL_COMMIT, set by whoever launched the run, is what gets recorded; without it, git's."""
+    from robot_rl.training.pipeline import provenance
+
+    monkeypatch.setenv("ROBOT_RL_COMMIT", "abc1234")
+    assert provenance("cpu") == {"device": "cpu", "commit": "abc1234"}
+    monkeypatch.delenv("ROBOT_RL_COMMIT")
+    commit = provenance("cpu")["commit"]
+    assert commit is None or commit != "abc1234" and len(commit.split("+")[0]) >= 7

@@ -127,7 +127,8 @@ def evaluation_env_cfg(
 ) -> EnvCfg:
     """A copy of a run's env config set up for evaluation (the paper's Table I protocol).
 
-    * observation noise off in every group, no interval events (pushes);
+    * observation noise off in every group, no interval events (pushes), no curriculum terms (what
+      they ramp during training, e.g. the finetune's noise, is fixed here);
     * every world on ``terrain`` (None keeps the run's type mix) at exactly ``difficulty``
       (fixed level mode; None keeps the run's level mode);
     * a constant forward command ``lin_vel_x`` [m/s] with no standing worlds (None keeps the run's);
@@ -141,6 +142,7 @@ def evaluation_env_cfg(
         cfg.seed = seed
     for group in cfg.observations.values():
         group.enable_noise = False
+    cfg.curriculum = {}
     cfg.events = {name: ev for name, ev in cfg.events.items()
                   if ev.mode != "interval" and (randomization or ev.mode != "startup")}
     if terrain is not None:

@@ -128,14 +128,17 @@ def _record_final(entry: dict, run_dir: str | os.PathLike) -> int:
 def provenance(device: str) -> dict:
     """Where and from what code a stage ran: the card (or 'cpu') and the commit.
 
-    The commit is ``git rev-parse`` of the checkout robot_rl is imported from, with ``+dirty`` for
-    uncommitted changes; where there is no git (the GPU machine gets a copy of the tree without
-    it) the ``ROBOT_RL_COMMIT`` environment variable is used, else None.
+    The commit is the ``ROBOT_RL_COMMIT`` environment variable where it is set (the GPU machine
+    gets a copy of the tree whose git state, if any, is not the checkout's: it reported a commit of
+    the session before), else ``git rev-parse`` of the checkout robot_rl is imported from, with
+    ``+dirty`` for uncommitted changes, else None.
     """
     dev = torch.device(resolve_device(device))
     card = torch.cuda.get_device_name(dev) if dev.type == "cuda" else "cpu"
     repo = Path(__file__).resolve().parents[2]
     commit = os.environ.get("ROBOT_RL_COMMIT")
+    if commit:
+        return {"device": card, "commit": commit}
     try:
         rev = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short", "HEAD"], capture_output=True,
                              text=True, timeout=10)
