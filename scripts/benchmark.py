@@ -19,6 +19,7 @@ It also records the largest number of contacts and constraint rows seen in any w
 from __future__ import annotations
 
 import argparse
+import collections
 import contextlib
 import io
 import json
@@ -28,6 +29,7 @@ import statistics
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import torch
@@ -80,10 +82,12 @@ def _ppo_timings(cfg, env, ppo_iters: int, repeats: int, physics_s: float) -> di
     update_s = _timeit(runner.alg.update, 1, max(repeats, 2), dev)
     n_steps = cfg.agent.num_steps_per_env
     sections = _iteration_sections(runner, env)
+    syncs = _host_syncs(runner, env.device)
     del runner
     logged_s = _logged_iteration_s(cfg, env, ppo_iters)
     return {
         "sections_ms": sections,
+        "host_syncs": syncs,
         "ppo_iteration_s": iter_s,
         "ppo_env_steps_per_s": n_steps * env.num_envs / iter_s,
         "ppo_logged_iteration_s": logged_s,
@@ -124,6 +128,32 @@ def _iteration_sections(runner, env) -> dict[str, float]:
     ms["unattributed"] = ms["total"] - sum(ms[k] for k in top)
     ms["env_steps"] = t.get("calls/env_step", 0)
     return ms
+
+
+def summarise_syncs(caught: list[warnings.WarningMessage], top: int = 5) -> dict:
+    """Count torch's sync-debug warnings and the Python lines that raised most of them."""
+    syncs = [w for w in caught if "synchroniz" in str(w.message).lower()]
+    sites = collections.Counter(f"{Path(w.filename).name}:{w.lineno}" for w in syncs)
+    return {"count": len(syncs), "sites": dict(sites.most_common(top))}
+
+
+def _host_syncs(runner, device) -> dict | None:
+    """Host synchronisations torch makes during one more iteration (``set_sync_debug_mode``: each
+    ``.item()``, ``nonzero``, blocking copy...), per iteration, with where they come from. A sync
+    inside the rollout makes the host wait for the GPU at every env step, and every launch after
+    it then shows up as GPU idle time (the sections' ``act`` above all). Warp's own
+    synchronisations are not seen. CUDA only (None elsewhere)."""
+    if device.type != "cuda":
+        return None
+    torch.cuda.synchronize(device)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        torch.cuda.set_sync_debug_mode("warn")
+        try:
+            runner.learn(1)
+        finally:
+            torch.cuda.set_sync_debug_mode(0)
+    return summarise_syncs(caught)
 
 
 def _runner(cfg, env, run_dir):
@@ -315,6 +345,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['overflow_resets']:>5.0f}  {r['agent_variant'] or 'as configured'}")
         sec = r.get("sections_ms", {})
         print("        ms per iteration: " + ", ".join(f"{k} {v:.1f}" for k, v in sec.items() if k != "env_steps"))
+        if r.get("host_syncs") is not None:
+            print(f"        host syncs per iteration: {r['host_syncs']['count']} {r['host_syncs']['sites']}")
     return 0
 
 

@@ -108,3 +108,21 @@ def test_section_clock_restores_what_it_wrapped():
     assert t["calls/f1"] == t["calls/f2"] == t["calls/g"] == 1 and t["total"] >= t["f1"] + t["f2"]
     with pytest.raises(AttributeError, match="no attribute"):
         clock.wrap(thing, "missing", "m")
+
+
+def test_host_syncs_are_counted_by_the_line_that_made_them():
+    """The CUDA-only sync count of the benchmark, on hand-made warnings: only sync warnings count,
+    grouped by file and line, most frequent first."""
+    import warnings
+
+    bench = _load("benchmark")
+
+    def caught(message, filename, lineno):
+        return warnings.WarningMessage(UserWarning(message), UserWarning, filename, lineno)
+
+    ws = [caught("called a synchronizing CUDA operation", "/x/ppo.py", 10)] * 3 + \
+         [caught("called a synchronizing CUDA operation", "/y/env.py", 5),
+          caught("some other warning", "/x/ppo.py", 10)]
+    out = bench.summarise_syncs(ws)
+    assert out == {"count": 4, "sites": {"ppo.py:10": 3, "env.py:5": 1}}
+    assert list(out["sites"]) == ["ppo.py:10", "env.py:5"]
