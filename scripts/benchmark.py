@@ -12,6 +12,10 @@ synchronisation around each timed region (medians over repeats):
   ``--update-variants`` entry (agent-only overrides such as ``agent.tf32_matmul=true``),
   all on the same env so that they differ in the learner alone; one result row per variant.
 
+Each learner row also carries ``sections_ms`` (one more iteration timed part by part as the device
+runs it: policy inference, physics, the env's graphs, the update) and, on CUDA, ``host_syncs`` (the
+synchronisations torch makes in one iteration, by source line).
+
 It also records the largest number of contacts and constraint rows seen in any world (to size
 ``nconmax``/``njmax``), overflow resets, and GPU memory. Prints one table; writes one JSON.
 """
