@@ -187,6 +187,9 @@ def freeze_loaded_normalizers(runner, agent: AgentCfg) -> None:
         if norm is None or not hasattr(norm, "until"):
             raise ConfigError(f"agent.{name}.freeze_normalizer=true needs agent.{name}.obs_normalization=true")
         norm.until = int(norm.count)
+        if norm.until == 0:
+            log.warning("agent.%s.freeze_normalizer: the loaded model has no input statistics (no "
+                        "init_checkpoint?); its inputs stay unnormalised", name)
         log.info("%s input normaliser frozen at %d samples", name, norm.until)
 
 
