@@ -89,8 +89,12 @@ def _ppo_timings(cfg, env, ppo_iters: int, repeats: int, physics_s: float) -> di
     syncs = _host_syncs(runner, env.device)
     del runner
     logged_s = _logged_iteration_s(cfg, env, ppo_iters)
+    # the same floor from the sectioned iteration: its physics as that rollout ran it (policy
+    # actions reach costlier states than the random ones physics_s was timed from) and its update
+    floor_in_rollout = (sections["env_step/physics"] + sections["update"]) / sections["total"]
     return {
         "sections_ms": sections,
+        "ppo_vs_floor_in_rollout": floor_in_rollout,
         "host_syncs": syncs,
         "ppo_iteration_s": iter_s,
         "ppo_env_steps_per_s": n_steps * env.num_envs / iter_s,

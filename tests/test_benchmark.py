@@ -87,6 +87,8 @@ def test_each_variant_reports_where_its_iteration_went(rows):
     top = s["act"] + s["vecenv_step"] + s["process_env_step"] + s["compute_returns"] + s["update"]
     assert top + s["unattributed"] == pytest.approx(s["total"])
     assert s["total"] <= 1e3 * rows[1]["ppo_iteration_s"] * 3  # one iteration, not several
+    assert rows[1]["ppo_vs_floor_in_rollout"] == pytest.approx(
+        (s["env_step/physics"] + s["update"]) / s["total"])
 
 
 def test_section_clock_restores_what_it_wrapped():
