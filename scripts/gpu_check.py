@@ -94,6 +94,15 @@ def graphed_distillation_check(device: str) -> dict:
     return out
 
 
+def graphed_act_check(device: str) -> dict:
+    """GraphedPPO's graphed ``act`` (``agent.graphed_act``, opt-in) against rsl-rl's ``act``: 8 calls
+    at 4096 envs, the last 5 graph replays on CUDA (values and distribution parameters must agree;
+    the stored log-prob must be that of the graph's own sample; each replay must draw anew)."""
+    from robot_rl.training.graphed_ppo_check import compare_act
+
+    return compare_act(device, calls=8, num_envs=4096 if device == "cuda" else 16)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--task", default="G1-Stones-Teacher")
@@ -118,12 +127,16 @@ def main(argv=None) -> int:
     first_obs_diff = max(float((a[0][0][g] - b[0][0][g]).abs().max()) for g in a[0][0])
     update = graphed_update_check("cuda" if torch.cuda.is_available() else "cpu")
     distillation = graphed_distillation_check("cuda" if torch.cuda.is_available() else "cpu")
+    try:  # opt-in: reported, not part of "ok"
+        act = graphed_act_check("cuda" if torch.cuda.is_available() else "cpu")
+    except Exception as err:  # noqa: BLE001 - the other checks' results still get written
+        act = {"ok": False, "error": f"{type(err).__name__}: {err}"}
     result = {"task": args.task, "overrides": args.overrides, "num_envs": args.num_envs, "steps": args.steps, "graphs": a[3],
               "first_step_obs_max_abs_diff": first_obs_diff, "obs_max_abs_diff": obs_diff,
               "reward_max_abs_diff": rew_diff, "done_mismatches": done_diff,
               "eager_vs_eager_obs_max_abs_diff": eager_drift,
               "forced_reset_graph": a[4], "forced_reset_eager": b[4],
-              "graphed_update": update, "graphed_distillation": distillation,
+              "graphed_update": update, "graphed_distillation": distillation, "graphed_act": act,
               "ok": bool(a[3]) and first_obs_diff < args.tol and rew_diff < 1.0
               and bool(a[4].get("ok")) and bool(b[4].get("ok")) and update["ok"] and distillation["ok"]}
     with open(args.out, "w") as f:

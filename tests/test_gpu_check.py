@@ -42,3 +42,9 @@ def test_graphed_distillation_check_passes_on_the_cpu(gpu_check):
     out = gpu_check.graphed_distillation_check("cpu")
     assert out["ok"], out
     assert out["max_weight_change"] > 1e-4 and out["graphed"]["capture_error"] is None
+
+
+def test_graphed_act_check_passes_on_the_cpu(gpu_check):
+    out = gpu_check.graphed_act_check("cpu")
+    assert out["ok"], out
+    assert out["samples_vary"] and not out["captured"] and out["capture_error"] is None

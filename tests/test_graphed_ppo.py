@@ -111,3 +111,22 @@ def test_the_step_reads_nothing_back_to_the_host(monkeypatch):
     fill_rollout(plain)
     monkeypatch.setattr(plain.optimizer, "step", lambda: None)
     assert capture_breakers(plain.update)
+
+
+def test_graphed_act_matches_rsl_rls_act():
+    """agent.graphed_act: the static-buffer act gives rsl-rl's values, distribution and (same seed,
+    CPU) actions, call after call, and its stored log-prob belongs to its own action."""
+    from robot_rl.training.graphed_ppo_check import compare_act
+
+    out = compare_act("cpu", calls=5)
+    assert out["ok"], out
+    assert max(out["max_abs_diff"].values()) < 1e-5
+
+
+def test_graphed_act_needs_the_graphed_learner():
+    import pytest
+
+    from robot_rl.training.agent_cfg import AgentCfg, to_rsl_rl
+
+    with pytest.raises(ValueError, match="graphed_update"):
+        to_rsl_rl(AgentCfg(graphed_update=False, graphed_act=True))

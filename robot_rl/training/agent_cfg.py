@@ -130,8 +130,15 @@ class AgentCfg:
     rsl-rl's loss), with no host reads inside the update; eager and identical on the CPU. None
     (auto): on for one CUDA device, off on the CPU and for multi-GPU runs (which neither supports).
     Measured for PPO on an H100 at 4096 envs: update 0.133 -> 0.041 s, iteration 279 k -> 321 k env
-    steps/s, weights within 3e-6 of rsl-rl's update (``scripts/gpu_check.py``); distillation not yet
-    measured on a GPU."""
+    steps/s, weights within 3e-6 of rsl-rl's update (``scripts/gpu_check.py``); distillation (sixth
+    session): iteration 2.70 -> 1.42 s, weights within 6e-7."""
+
+    graphed_act: bool = False
+    """With ``graphed_update`` (GraphedPPO): also run the rollout's policy and value inference
+    (rsl-rl's ``PPO.act``: actor, action sample, critic, log-prob) as one replayed CUDA graph. The
+    sixth session's H100 sections put ``act`` at 18 ms of a 261 ms iteration (0.76 ms per env step
+    for two small MLPs). Off until measured on a GPU (``scripts/gpu_check.py`` compares it with
+    rsl-rl's ``act``; prediction in docs/benchmarks.md); eager, and identical to rsl-rl's, on the CPU."""
 
 
 def resolve_auto_flags(cfg: AgentCfg, device: str, world_size: int = 1) -> AgentCfg:
@@ -170,6 +177,11 @@ def to_rsl_rl(cfg: AgentCfg) -> dict:
         ppo = dict(vars(cfg.ppo))
         algorithm = "robot_rl.training.graphed_ppo:GraphedPPO" if cfg.graphed_update else "rsl_rl.algorithms.PPO"
         base["algorithm"] = {"class_name": algorithm, **ppo}
+        if cfg.graphed_update:
+            base["algorithm"]["graphed_act"] = cfg.graphed_act
+        elif cfg.graphed_act:
+            raise ValueError("agent.graphed_act=true needs agent.graphed_update (GraphedPPO); "
+                             "set agent.graphed_update=true or drop agent.graphed_act")
         base["actor"] = _model_dict(cfg.actor, stochastic=True)
         base["critic"] = _model_dict(cfg.critic, stochastic=False)
     else:

@@ -39,7 +39,8 @@ from robot_rl.training.step_graph import (CapturedStep, HasCapturedStep, buffers
 class GraphedPPO(HasCapturedStep, PPO):
     """``rsl_rl.algorithms.PPO`` whose minibatch step is captured once and replayed (CUDA)."""
 
-    def __init__(self, actor, critic, storage, *args, optimizer: str = "adam", **kwargs) -> None:
+    def __init__(self, actor, critic, storage, *args, optimizer: str = "adam", graphed_act: bool = False,
+                 **kwargs) -> None:
         super().__init__(actor, critic, storage, *args, optimizer=optimizer, **kwargs)
         unsupported = [name for name, on in (
             ("a recurrent actor or critic", actor.is_recurrent or critic.is_recurrent),
@@ -63,6 +64,11 @@ class GraphedPPO(HasCapturedStep, PPO):
         self._bound: tuple | None = None  # storage buffers the step reads, by data pointer
         self._idx: torch.Tensor | None = None
         self._advantages: torch.Tensor | None = None
+        # the rollout's policy and value inference as one graph (AgentCfg.graphed_act)
+        self.graphed_act = graphed_act
+        self._act_in = None  # static copy of the observations act() is given
+        self._act_out: dict | None = None  # static outputs: actions, values, log_prob, params
+        self._captured_act = CapturedStep(self._act_step, self.device, "PPO act", "agent.graphed_act")
 
     # ---- the minibatch step -------------------------------------------------------------------
 
@@ -134,6 +140,47 @@ class GraphedPPO(HasCapturedStep, PPO):
         self.optimizer.step()
         self._loss_sums += torch.stack([value_loss, surrogate_loss, entropy_mean]).detach()
 
+    # ---- the rollout's inference (agent.graphed_act) ------------------------------------------
+
+    def _act_step(self) -> None:
+        """rsl-rl's ``act`` arithmetic on the static observations into the static outputs. It draws
+        the action sample: a CUDA-graph capture registers the default generator, so every replay
+        draws new numbers."""
+        out = self._act_out
+        actions = self.actor(self._act_in, stochastic_output=True)
+        out["actions"].copy_(actions)
+        out["values"].copy_(self.critic(self._act_in))
+        out["log_prob"].copy_(self.actor.get_output_log_prob(actions))
+        for buf, p in zip(out["params"], self.actor.output_distribution_params):
+            buf.copy_(p)
+
+    def act(self, obs):
+        """rsl-rl's ``act``. With ``graphed_act`` the first call runs rsl-rl's and sizes static
+        buffers; later calls copy ``obs`` into them and run ``_act_step`` (on CUDA captured after a
+        warm-up and replayed: one launch instead of ~60 per env step). The returned actions and
+        the transition's tensors are those static buffers: rsl-rl copies them into its storage in
+        ``process_env_step``, before the next call overwrites them."""
+        shapes = {k: tuple(v.shape) for k, v in obs.items()}
+        if not self.graphed_act or self._act_in is None or self._act_shapes != shapes:
+            actions = super().act(obs)
+            if self.graphed_act:
+                t = self.transition
+                self._act_in, self._act_shapes = obs.clone(), shapes
+                self._act_out = {"actions": actions.clone(), "values": t.values.clone(),
+                                 "log_prob": t.actions_log_prob.clone(),
+                                 "params": tuple(p.clone() for p in t.distribution_params)}
+                self._captured_act.reset()
+            return actions
+        for k, v in obs.items():
+            self._act_in[k].copy_(v)
+        self._captured_act()
+        t, out = self.transition, self._act_out
+        t.hidden_states = (self.actor.get_hidden_state(), self.critic.get_hidden_state())
+        t.actions, t.values, t.actions_log_prob = out["actions"], out["values"], out["log_prob"]
+        t.distribution_params = out["params"]
+        t.observations = obs
+        return t.actions
+
     # ---- rsl-rl's interface ------------------------------------------------------------------
 
     def update(self) -> dict[str, float]:
@@ -172,4 +219,5 @@ class GraphedPPO(HasCapturedStep, PPO):
         self.learning_rate = float(self.learning_rate)
         make_optimizer_capturable(self.optimizer, self.device, lr=self._lr)
         self._captured.reset()
+        self._act_in = None  # the act graph is captured again on the next call
         return out

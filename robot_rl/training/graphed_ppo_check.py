@@ -98,3 +98,50 @@ def weight_differences(start: list[torch.Tensor], ref: list[torch.Tensor], ours:
     """How far rsl-rl's updates moved the weights, and how far the graphed learner's ended from them."""
     return {"max_weight_change": max((a - b).abs().max().item() for a, b in zip(ref, start)),
             "max_weight_diff": max((a - b).abs().max().item() for a, b in zip(ref, ours))}
+
+
+def compare_act(device: str = "cpu", calls: int = 6, num_envs: int = 16) -> dict:
+    """GraphedPPO's graphed ``act`` against rsl-rl's on the same weights and observations, call by
+    call (on CUDA the calls after the warm-up are graph replays). The sample differs by design
+    once replays draw from the graph's generator offsets, so what must agree is what does not
+    depend on it: values and distribution parameters exactly (up to float rounding), and the
+    log-probability the graph stored for its own action under rsl-rl's distribution. On the CPU
+    both draw from the same seed and the actions must agree too. Each replay must draw anew."""
+    agent = AgentCfg(num_steps_per_env=calls, graphed_update=True, graphed_act=True)
+    agent.actor.hidden_dims = (32, 16)
+    agent.critic.hidden_dims = (32, 16)
+    agent.obs_groups = {"actor": ["policy"], "critic": ["policy", "critic"]}
+    graphed = construct(GraphedPPO, agent, num_envs, 5, device)
+    agent.graphed_update, agent.graphed_act = False, False
+    ref = construct(PPO, agent, num_envs, 5, device)
+    gen = torch.Generator().manual_seed(3)
+    worst = {"values": 0.0, "params": 0.0, "log_prob": 0.0, "actions": 0.0}
+    previous = None
+    varies = True
+    with torch.inference_mode():
+        for call in range(calls):
+            obs = synthetic_obs(num_envs, gen, device)
+            torch.manual_seed(10 + call)
+            a = graphed.act(obs).clone()
+            g = graphed.transition
+            torch.manual_seed(10 + call)
+            b = ref.act(obs)
+            r = ref.transition
+            worst["values"] = max(worst["values"], float((g.values - r.values).abs().max()))
+            worst["params"] = max(worst["params"], max(float((x - y).abs().max())
+                                                       for x, y in zip(g.distribution_params, r.distribution_params)))
+            worst["log_prob"] = max(worst["log_prob"], float(
+                (g.actions_log_prob - ref.actor.get_output_log_prob(a)).abs().max()))
+            worst["actions"] = max(worst["actions"], float((a - b).abs().max()))
+            if previous is not None and torch.equal(previous, a):
+                varies = False
+            previous = a
+            for alg in (graphed, ref):
+                alg.process_env_step(obs, torch.zeros(num_envs, device=device), torch.zeros(num_envs, device=device),
+                                     {"time_outs": torch.zeros(num_envs, device=device)})
+    captured = graphed._captured_act.graph is not None
+    tol = 1e-4
+    ok = (worst["values"] < tol and worst["params"] < tol and worst["log_prob"] < tol and varies
+          and (worst["actions"] < tol if device == "cpu" else captured))
+    return {"device": device, "calls": calls, "max_abs_diff": worst, "samples_vary": varies,
+            "captured": captured, "capture_error": graphed._captured_act.error, "ok": ok}
