@@ -67,6 +67,7 @@ class GraphedPPO(HasCapturedStep, PPO):
         # the rollout's policy and value inference as one graph (AgentCfg.graphed_act)
         self.graphed_act = graphed_act
         self._act_in = None  # static copy of the observations act() is given
+        self._act_shapes: dict | None = None  # their group shapes (others: size the buffers again)
         self._act_out: dict | None = None  # static outputs: actions, values, log_prob, params
         self._captured_act = CapturedStep(self._act_step, self.device, "PPO act", "agent.graphed_act")
 
@@ -159,7 +160,8 @@ class GraphedPPO(HasCapturedStep, PPO):
         buffers; later calls copy ``obs`` into them and run ``_act_step`` (on CUDA captured after a
         warm-up and replayed: one launch instead of ~60 per env step). The returned actions and
         the transition's tensors are those static buffers: rsl-rl copies them into its storage in
-        ``process_env_step``, before the next call overwrites them."""
+        ``process_env_step``, before the next call overwrites them. Called, as rsl-rl does, inside
+        the rollout's ``torch.inference_mode``."""
         shapes = {k: tuple(v.shape) for k, v in obs.items()}
         if not self.graphed_act or self._act_in is None or self._act_shapes != shapes:
             actions = super().act(obs)
