@@ -1,0 +1,21 @@
+"""scripts/normalizer_drift.py's blend: the moments of two sample sets combined equal those of their union."""
+
+import importlib.util
+from pathlib import Path
+
+import torch
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "normalizer_drift.py"
+
+
+def test_blended_moments_equal_the_moments_of_the_union():
+    spec = importlib.util.spec_from_file_location("normalizer_drift", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    g = torch.Generator().manual_seed(0)
+    a = 3.0 + 2.0 * torch.randn(500, 4, generator=g, dtype=torch.float64)
+    b = -1.0 + 0.5 * torch.randn(300, 4, generator=g, dtype=torch.float64)
+    mean, var, n = mod.blend(a.mean(0), a.var(0, unbiased=False), 500, b.mean(0), b.var(0, unbiased=False), 300)
+    union = torch.cat([a, b])
+    assert n == 800
+    assert torch.allclose(mean, union.mean(0)) and torch.allclose(var, union.var(0, unbiased=False))
