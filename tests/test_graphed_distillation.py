@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from robot_rl.training.graphed_distillation_check import build, compare, fill_rollout, parameters
+from robot_rl.training.graphed_ppo_check import continue_from_checkpoint
 
 
 @pytest.mark.parametrize("overrides", [
@@ -46,11 +47,7 @@ def test_checkpoint_round_trips_through_plain_distillation():
     plain.load(copy.deepcopy(saved), None, strict=True)  # rsl-rl's own Distillation takes it
     back = build(True)
     back.load(copy.deepcopy(saved), None, strict=True)
-    after = []
-    for alg in (plain, back):
-        fill_rollout(alg, seed=7)
-        alg.update()
-        after.append(parameters(alg))
+    after = continue_from_checkpoint((plain, back), fill_rollout, parameters)
     for a, b in zip(*after):
         torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-6)
 

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from robot_rl.training.agent_cfg import AgentCfg
-from robot_rl.training.graphed_ppo_check import build, compare, fill_rollout, parameters
+from robot_rl.training.graphed_ppo_check import build, compare, continue_from_checkpoint, fill_rollout, parameters
 
 
 @pytest.mark.parametrize("ppo_overrides", [
@@ -43,12 +43,7 @@ def test_checkpoint_round_trips_through_plain_ppo():
     assert isinstance(back.optimizer.param_groups[0]["lr"], torch.Tensor)
     assert back._lr.item() == pytest.approx(ours.learning_rate)
     # both continue identically from the checkpoint
-    after = []
-    for alg in (plain, back):
-        fill_rollout(alg, seed=7)
-        torch.manual_seed(5)
-        alg.update()
-        after.append(parameters(alg))
+    after = continue_from_checkpoint((plain, back), fill_rollout, parameters, before_update=lambda: torch.manual_seed(5))
     for a, b in zip(*after):
         torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-6)
 

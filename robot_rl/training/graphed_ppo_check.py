@@ -27,9 +27,10 @@ def synthetic_obs(num_envs: int, gen: torch.Generator, device: str) -> TensorDic
 
 
 def build(graphed: bool, device: str = "cpu", num_envs: int = 16, steps: int = 6, num_actions: int = 5,
-          **ppo_overrides):
-    """A PPO (rsl-rl's, or GraphedPPO) for a synthetic task; the same weights for both (seed 0)."""
-    agent = AgentCfg(num_steps_per_env=steps, graphed_update=graphed)
+          graphed_act: bool = False, **ppo_overrides):
+    """A PPO (rsl-rl's, or GraphedPPO, optionally with ``graphed_act``) for a synthetic task; the
+    same weights for both (seed 0)."""
+    agent = AgentCfg(num_steps_per_env=steps, graphed_update=graphed, graphed_act=graphed_act)
     agent.actor.hidden_dims = (32, 16)
     agent.critic.hidden_dims = (32, 16)
     agent.obs_groups = {"actor": ["policy"], "critic": ["policy", "critic"]}
@@ -87,6 +88,19 @@ def compare_learners(build, fill_rollout, parameters, device: str = "cpu", updat
     return out
 
 
+def continue_from_checkpoint(algs, fill_rollout, parameters, before_update=None) -> list[list[torch.Tensor]]:
+    """Each learner of ``algs`` (loaded from one checkpoint) given the same fresh rollout (seed 7)
+    and updated once; their weights after, for the caller to compare."""
+    after = []
+    for alg in algs:
+        fill_rollout(alg, seed=7)
+        if before_update is not None:
+            before_update()
+        alg.update()
+        after.append(parameters(alg))
+    return after
+
+
 def compare(device: str = "cpu", updates: int = 1, **build_kwargs) -> dict:
     """GraphedPPO vs rsl-rl's PPO (``compare_learners``), the same minibatch permutation for both."""
     return compare_learners(build, fill_rollout, parameters, device, updates,
@@ -107,13 +121,8 @@ def compare_act(device: str = "cpu", calls: int = 6, num_envs: int = 16) -> dict
     depend on it: values and distribution parameters exactly (up to float rounding), and the
     log-probability the graph stored for its own action under rsl-rl's distribution. On the CPU
     both draw from the same seed and the actions must agree too. Each replay must draw anew."""
-    agent = AgentCfg(num_steps_per_env=calls, graphed_update=True, graphed_act=True)
-    agent.actor.hidden_dims = (32, 16)
-    agent.critic.hidden_dims = (32, 16)
-    agent.obs_groups = {"actor": ["policy"], "critic": ["policy", "critic"]}
-    graphed = construct(GraphedPPO, agent, num_envs, 5, device)
-    agent.graphed_update, agent.graphed_act = False, False
-    ref = construct(PPO, agent, num_envs, 5, device)
+    graphed = build(True, device, num_envs, steps=calls, graphed_act=True)
+    ref = build(False, device, num_envs, steps=calls)
     gen = torch.Generator().manual_seed(3)
     worst = {"values": 0.0, "params": 0.0, "log_prob": 0.0, "actions": 0.0}
     previous = None
