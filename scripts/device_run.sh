@@ -26,7 +26,7 @@
 # RUN_CHECK=1: continue first runs gpu_check (graph vs eager, both graphed learners vs rsl-rl's) and
 # trains with agent.graphed_update=false unless it passes.
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also 3 / 6 solver iterations at 4096; 2: and the old 10 / 20.
-# EVAL_TERRAINS="flat height": the Table I evaluation's course types (default: all four). EVAL_ENVS: worlds per case. EVAL_MAX_TIME_S: episode limit (60; the sixth session's finetuned student needs 33 s for a level-0 course).
+# EVAL_TERRAINS="flat height": the Table I evaluation's course types (default: all four). EVAL_DIFFICULTIES="easy=0 mid=0.5 high=1": its rows (default: the paper's mid and high). EVAL_ENVS: worlds per case. EVAL_MAX_TIME_S: episode limit (60; the sixth session's finetuned student needs 33 s for a level-0 course).
 # BENCH_DEFAULT_ONLY=1: two learners (the defaults, rsl-rl's update) instead of three. BENCH_GRAPHED_ACT=1: and agent.graphed_act=true. SKIP_COMPILE_RESETS=1: no env.compile_resets row.
 # DISTILL_BENCH=1: also a distillation iteration at 4096 (GraphedDistillation vs rsl-rl's). SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
@@ -186,7 +186,7 @@ PY
 print(next((m[s]['final_checkpoint'] for s in ('finetune','distill') if m.get(s,{}).get('status')=='done'), ''))")
   if [ -n "$last" ] && [ "$(left)" -gt 90 ]; then
     timeout $(( $(left) - 40 )) python -m robot_rl evaluate "student=$last" --num-envs $EVAL_ENVS --max-time-s ${EVAL_MAX_TIME_S:-60} \
-      --terrains ${EVAL_TERRAINS:-flat height up_stairs down_stairs} \
+      --terrains ${EVAL_TERRAINS:-flat height up_stairs down_stairs} ${EVAL_DIFFICULTIES:+--difficulties $EVAL_DIFFICULTIES} \
       --out $W/eval > $W/eval.log 2>&1 || tail -n 5 $W/eval.log
     cp -r $W/eval "$folder/eval"  # travels inside the pipeline parts (8 files at most come back)
   fi
