@@ -27,7 +27,7 @@
 # trains with agent.graphed_update=false unless it passes.
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also 3 / 6 solver iterations at 4096; 2: and the old 10 / 20.
 # EVAL_TERRAINS="flat height": the Table I evaluation's course types (default: all four). EVAL_DIFFICULTIES="easy=0 mid=0.5 high=1": its rows (default: the paper's mid and high). EVAL_ENVS: worlds per case. EVAL_MAX_TIME_S: episode limit (60; the sixth session's finetuned student needs 33 s for a level-0 course).
-# BENCH_DEFAULT_ONLY=1: two learners (the defaults, rsl-rl's update) instead of three. BENCH_GRAPHED_ACT=1: and agent.graphed_act=true. SKIP_COMPILE_RESETS=1: no env.compile_resets row.
+# BENCH_DEFAULT_ONLY=1: two learners (the defaults, rsl-rl's update) instead of three. BENCH_GRAPHED_ACT=1: and agent.graphed_act=true (=only: the defaults and agent.graphed_act=true). SKIP_COMPILE_RESETS=1: no env.compile_resets row.
 # DISTILL_BENCH=1: also a distillation iteration at 4096 (GraphedDistillation vs rsl-rl's). SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
@@ -84,6 +84,7 @@ if [ "$PHASE" = start ]; then
   learners=("" "agent.graphed_update=false" "agent.graphed_update=false agent.tf32_matmul=false")
   [ -n "${BENCH_DEFAULT_ONLY:-}" ] && learners=("" "agent.graphed_update=false")  # the defaults and rsl-rl's update
   [ -n "${BENCH_GRAPHED_ACT:-}" ] && learners+=("agent.graphed_act=true")  # the rollout's inference as a graph too
+  [ "${BENCH_GRAPHED_ACT:-}" = only ] && learners=("" "agent.graphed_act=true")  # just the defaults against it
   timeout $(( $(left) < 330 ? $(left) - 10 : 330 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 \
     --steps 30 --repeats 3 --ppo-iters 3 --out $W/bench.json \
     --update-variants "${learners[@]}" \
