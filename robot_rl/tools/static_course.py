@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from robot_rl.terrains.config import TerrainConfig as _TRAINING  # one source of the course geometry
+
 SEGMENT_KINDS = ("flat", "height", "up_stairs", "down_stairs", "narrow")
 
 KIND_PLATFORM, KIND_STONE, KIND_TREAD = 0, 1, 2
@@ -26,7 +28,8 @@ KIND_PLATFORM, KIND_STONE, KIND_TREAD = 0, 1, 2
 
 @dataclass
 class MixedCourseCfg:
-    """A long course of segments (``kind:d``) separated by rest platforms."""
+    """A long course of segments (``kind:d``) separated by rest platforms. The geometry shared
+    with the training courses defaults to ``TerrainConfig``'s, so the two cannot drift apart."""
 
     segments: tuple[str, ...] = (
         "flat:0.5", "height:0.5", "up_stairs:0.5", "down_stairs:0.5", "narrow:0.5",
@@ -35,41 +38,41 @@ class MixedCourseCfg:
     """Segments in walking order: kind (flat, height, up_stairs, down_stairs, narrow) and difficulty d."""
     stones_per_segment: int = 6
     """Stones (or treads) per segment."""
-    start_platform_length: float = 1.0
+    start_platform_length: float = _TRAINING.start_platform_length
     """Start platform length along x [m]."""
     rest_platform_length: float = 1.0
     """Platform between two segments [m]."""
-    end_platform_length: float = 2.0
+    end_platform_length: float = _TRAINING.end_platform_length
     """End platform length along x [m]."""
-    stone_length: float = 0.3
+    stone_length: float = _TRAINING.stone_length
     """Stone length along x [m] (all kinds but narrow)."""
     narrow_length: float = 0.15
     """Stone length along x of 'narrow' segments [m] (the paper's range is 0.13-0.3)."""
-    stone_width: float = 0.75
+    stone_width: float = _TRAINING.stone_width
     """Stone and stair width along y [m]."""
-    stone_thickness: float = 0.15
+    stone_thickness: float = _TRAINING.stone_thickness
     """Stone slab thickness [m]; treads and platforms reach down to the floor."""
-    platform_width: float = 0.75
+    platform_width: float = _TRAINING.platform_width
     """Platform width along y [m]."""
-    spawn_offset: float = 0.15
+    spawn_offset: float = _TRAINING.spawn_offset
     """Spawn foothold distance behind the start platform front edge [m]."""
-    spacing_min: float = 0.3
+    spacing_min: float = _TRAINING.spacing_min
     """Stone centre spacing U(spacing_min, spacing_min + spacing_range d) [m] (as in training)."""
-    spacing_range: float = 0.4
+    spacing_range: float = _TRAINING.spacing_range
     """See spacing_min [m]."""
-    height_step_range: float = 0.2
+    height_step_range: float = _TRAINING.height_step_range
     """Height-varying segments: cumulative steps U(-r d, r d) [m]."""
-    stair_tread_min: float = 0.2
+    stair_tread_min: float = _TRAINING.stair_tread_min
     """Stair tread U(stair_tread_min, stair_tread_max) [m]."""
-    stair_tread_max: float = 0.3
+    stair_tread_max: float = _TRAINING.stair_tread_max
     """See stair_tread_min [m]."""
-    stair_riser_range: float = 0.2
+    stair_riser_range: float = _TRAINING.stair_riser_range
     """Stair riser U(0, r d) [m]."""
-    floor_clearance: float = 1.0
+    floor_clearance: float = _TRAINING.floor_clearance
     """Lowest box top above the floor (z = 0) [m]."""
-    goal_distance: float = 1.2
+    goal_distance: float = _TRAINING.goal_distance
     """Success line: last stone x + goal_distance [m]."""
-    foothold_spacing: float = 0.3
+    foothold_spacing: float = _TRAINING.end_foothold_spacing
     """Spacing of the virtual footholds on platforms [m]."""
 
 
