@@ -34,7 +34,7 @@
 # (RUN_DIR=<folder> reads them from elsewhere: tests/test_device_run.py).
 set -u
 export PYTHONPATH=/root/site:$PWD PYTHONUNBUFFERED=1
-python -c "import mujoco_warp, rsl_rl, gymnasium" 2>/dev/null || { echo "NO_STACK: run the three bootstrap calls first"; exit 3; }
+python -c "import mujoco_warp, rsl_rl, gymnasium" 2>/dev/null || { echo "NO_STACK: make the bootstrap calls first and start the work call with bash scripts/device_install.sh (docs/device/README.md)"; exit 3; }
 PHASE=${1:?start or continue}; CALL_S=${2:?call seconds}
 T0=$(date +%s)
 left() { echo $(( CALL_S - ($(date +%s) - T0) )); }
