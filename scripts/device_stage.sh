@@ -14,7 +14,9 @@
 # GPU machine: call 1 `mkdir -p /root/parts && cp .device/s1/* /root/parts/` carry [".device/s1"],
 # call 2 the same with s2, then the work call carries [".device/s3", ...] and starts with
 # `bash scripts/device_install.sh`, which unpacks the parts into /root/site.
-# Rerun after the tree grows by more than the margin it prints.
+# Rerun after the tree grows by more than the margin it prints (it keeps .device/w*, run, the cache).
+# Careful: the shared stage script starts with `rm -rf .device`, the carried pipeline (.device/run)
+# and the kernel cache included: move those aside before staging the wheels again.
 set -euo pipefail
 root=$(git rev-parse --show-toplevel)
 cd "$root"
@@ -26,8 +28,8 @@ rm -rf "$stage" .device/s1 .device/s2 .device/s3 && mkdir -p "$stage/site" .devi
 # warp's wheel travels in pieces (warp.part.NN, in any of the folders): join them in order
 pieces=$(ls .device/w*/warp.part.* 2>/dev/null | awk -F/ '{print $NF, $0}' | sort | cut -d' ' -f2)
 if [ -n "$pieces" ]; then
-  cat $pieces > "$stage/warp_lang-1.19.0-py3-none-manylinux_2_28_x86_64.whl"
-  wheels+=("$stage/warp_lang-1.19.0-py3-none-manylinux_2_28_x86_64.whl")
+  cat $pieces > "$stage/warp_lang-joined.whl"
+  wheels+=("$stage/warp_lang-joined.whl")
 fi
 declare -A seen=()
 for w in "${wheels[@]}"; do
