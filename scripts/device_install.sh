@@ -13,10 +13,9 @@ for i in 00 01; do
 done
 files=("$PARTS/site.part.00" "$PARTS/site.part.01")
 [ -f .device/s3/site.part.02 ] && files+=(.device/s3/site.part.02)
-if [ -f .device/s3/site.sha256 ]; then
-  [ "$(cat "${files[@]}" | sha256sum | cut -d' ' -f1)" = "$(cat .device/s3/site.sha256)" ] \
-    || { echo "the joined parts do not match .device/s3/site.sha256: stage again (scripts/device_stage.sh) or carry .device/s3" >&2; exit 3; }
-fi
+[ -f .device/s3/site.sha256 ] || { echo "no .device/s3/site.sha256: the work call carries .device/s3 (checksum and any third part)" >&2; exit 3; }
+[ "$(cat "${files[@]}" | sha256sum | cut -d' ' -f1)" = "$(cat .device/s3/site.sha256)" ] \
+  || { echo "the joined parts do not match .device/s3/site.sha256: stage again (scripts/device_stage.sh) or carry .device/s3" >&2; exit 3; }
 mkdir -p "$SITE"
 # Python's own xz and tar: the machine need not have xz
 cat "${files[@]}" | python3 -c "import sys, tarfile; tarfile.open(fileobj=sys.stdin.buffer, mode='r|xz').extractall(sys.argv[1], filter='fully_trusted')" "$SITE"

@@ -90,6 +90,10 @@ def test_a_damaged_or_missing_part_is_refused(tmp_path):
     refused = _run("scripts/device_install.sh", repo, PARTS=str(parts), SITE=str(tmp_path / "site"))
     assert refused.returncode == 3 and "sha256" in refused.stderr
     assert not (tmp_path / "site" / "warp").exists()
+    shutil.copy(repo / ".device" / "s2" / "site.part.01", parts)  # whole again, but no checksum carried
+    (repo / ".device" / "s3" / "site.sha256").unlink()
+    unchecked = _run("scripts/device_install.sh", repo, PARTS=str(parts), SITE=str(tmp_path / "site"))
+    assert unchecked.returncode == 3 and ".device/s3" in unchecked.stderr
 
 
 def test_a_wheel_that_needs_pip_is_not_unpacked(tmp_path):
