@@ -29,7 +29,8 @@ KIND_PLATFORM, KIND_STONE, KIND_TREAD = 0, 1, 2
 @dataclass
 class MixedCourseCfg:
     """A long course of segments (``kind:d``) separated by rest platforms. The geometry shared
-    with the training courses defaults to ``TerrainConfig``'s: a change of the training defaults reaches the static course."""
+    with the training courses defaults to ``TerrainConfig``'s: a change of the training defaults
+    reaches the static course."""
 
     segments: tuple[str, ...] = (
         "flat:0.5", "height:0.5", "up_stairs:0.5", "down_stairs:0.5", "narrow:0.5",
