@@ -101,3 +101,31 @@ def test_a_wheel_that_needs_pip_is_not_unpacked(tmp_path):
     _wheel(repo / ".device" / "w2" / "needs_pip-0.1-py3-none-any.whl", "needs_pip", data_folder=True)
     staged = _run("scripts/device_stage.sh", repo)
     assert staged.returncode != 0 and ".data folder" in staged.stderr
+
+
+def test_the_carry_check_counts_the_tree_on_disk_and_each_calls_paths(tmp_path):
+    repo = tmp_path / "carry"
+    (repo / "scripts").mkdir(parents=True)
+    shutil.copy(ROOT / "scripts" / "device_carry.sh", repo / "scripts" / "device_carry.sh")
+    subprocess.run(["git", "init", "-q", str(repo)], check=True)
+    (repo / ".gitignore").write_text(".device/\n")
+    for folder in ("s1", "s2", "s3"):
+        (repo / ".device" / folder).mkdir(parents=True)
+    mib = 1024 * 1024
+    # sparse files: the sizes are what a call carries, without writing megabytes
+    for path, size in (("policies/model.pt", 6 * mib), (".device/s1/site.part.00", 60 * mib),
+                       (".device/s2/site.part.01", 50 * mib), (".device/s3/site.sha256", 65)):
+        (repo / path).parent.mkdir(parents=True, exist_ok=True)
+        with open(repo / path, "wb") as f:
+            f.truncate(size)
+    subprocess.run(["git", "-C", str(repo), "add", "-A"], check=True)
+    over = _run("scripts/device_carry.sh", repo)
+    lines = over.stdout.splitlines()
+    assert over.returncode == 1
+    assert "OVER by" in lines[0] and lines[0].startswith("call 1")  # 6 + 60 MiB > 64 MiB
+    assert lines[1].endswith(": ok") and lines[2].endswith(": ok")
+    shutil.move(repo / "policies", tmp_path / "aside")  # a tracked folder moved aside is not carried
+    assert _run("scripts/device_carry.sh", repo).returncode == 0
+    one = subprocess.run(["bash", "scripts/device_carry.sh", ".device/s1", ".device/s2"], cwd=repo,
+                         capture_output=True, text=True)
+    assert one.returncode == 1 and one.stdout.startswith("call ")

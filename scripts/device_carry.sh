@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# What each device call of the plan would carry, against the 64 MiB a call may carry in all.
+#
+#   bash scripts/device_carry.sh            # the bootstrap calls (s1, s2) and the work call
+#   bash scripts/device_carry.sh PATH...    # one call that carries these ignored paths
+#
+# A call carries the working tree (tracked files and untracked ones git does not ignore, as they
+# are on disk) plus the paths it names. A call over the limit is refused, and on a warm machine the
+# time spent fixing it can cost the machine (it goes back after 30 s idle): run this before call 1.
+# Exit status 1 when any call is over. The staged parts are sized for the tree at staging time; a
+# tree that has grown since then is the usual cause (restage, or move a large folder aside for the
+# two bootstrap calls only).
+set -euo pipefail
+cd "$(git rev-parse --show-toplevel)"
+limit=$(( 64 * 1024 * 1024 ))
+# stat, not du: a tracked file moved aside is not on disk and is not carried
+tree=$( { (git ls-files -z; git ls-files -z --others --exclude-standard) | sort -zu \
+  | xargs -0 stat -c %s 2>/dev/null || true; } | awk '{s += $1} END {print s + 0}')
+bytes() { du -cb "$@" 2>/dev/null | tail -n 1 | cut -f1; }
+over=0
+report() {  # report <label> <paths...>
+  local label=$1; shift
+  local carried=0
+  [ $# -gt 0 ] && carried=$(bytes "$@")
+  local total=$(( tree + carried ))
+  local verdict=ok
+  [ "$total" -le "$limit" ] || { verdict="OVER by $(( total - limit )) bytes"; over=1; }
+  printf '%-12s tree %10d + carried %10d = %10d of %d: %s\n' "$label" "$tree" "$carried" "$total" "$limit" "$verdict"
+}
+if [ $# -gt 0 ]; then
+  report call "$@"
+else
+  report "call 1" .device/s1
+  report "call 2" .device/s2
+  work=(.device/s3)
+  for p in .device/run .device/warp_cache.tgz; do [ -e "$p" ] && work+=("$p"); done
+  report "work call" "${work[@]}"
+fi
+exit $over
