@@ -32,6 +32,7 @@ import torch
 from torch import nn
 
 from rsl_rl.algorithms import PPO
+from robot_rl.training.sampling import make_sampling_host_free
 from robot_rl.training.step_graph import (CapturedStep, HasCapturedStep, buffers_kept_in_place,
                                           make_optimizer_capturable, portable_optimizer_state)
 
@@ -54,6 +55,7 @@ class GraphedPPO(HasCapturedStep, PPO):
             raise ValueError(f"agent.graphed_update=true does not support {', '.join(unsupported)}; "
                              "set agent.graphed_update=false for this run")
         self._cuda = torch.device(self.device).type == "cuda"
+        make_sampling_host_free(self.actor)  # rollout sampling without a host read (sampling.py)
         self._lr = torch.tensor(float(self.learning_rate), device=self.device)
         # Same parameters and defaults as rsl-rl's Adam; capturable keeps its step counters on the
         # device and lets it read the tensor learning rate inside the graph.
