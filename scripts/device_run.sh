@@ -27,7 +27,7 @@
 # trains with agent.graphed_update=false unless it passes.
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also 3 / 6 solver iterations at 4096; 2: and the old 10 / 20.
 # EVAL_TERRAINS="flat height": the Table I evaluation's course types (default: all four). EVAL_DIFFICULTIES="easy=0 mid=0.5 high=1": its rows (default: the paper's mid and high). EVAL_ENVS: worlds per case. EVAL_MAX_TIME_S: episode limit (60; the sixth session's finetuned student needs 33 s for a level-0 course).
-# BENCH_DEFAULT_ONLY=1: two learners (the defaults, rsl-rl's update) instead of three. BENCH_GRAPHED_ACT=1: and agent.graphed_act=true (=only: the defaults and agent.graphed_act=true). SKIP_COMPILE_RESETS=1: no env.compile_resets row.
+# BENCH_DEFAULT_ONLY=1: two learners (the defaults, rsl-rl's update) instead of three. BENCH_GRAPHED_ACT=1: and agent.graphed_act=false (=only: the defaults, graphed act included, against agent.graphed_act=false). SKIP_COMPILE_RESETS=1: no env.compile_resets row.
 # DISTILL_BENCH=1: also a distillation iteration at 4096 (GraphedDistillation vs rsl-rl's). SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
@@ -65,6 +65,9 @@ return_warp_cache() {  # at most 15 MB, as every returned file
 graphed_confirmed() {  # did gpu_check pass both graphed learners against rsl-rl's (on this card)?
   python -c "import json,sys; c=json.load(open('$OUT/gpu_check.json')); sys.exit(0 if c['graphed_update']['ok'] and c['graphed_distillation']['ok'] else 1)" 2>/dev/null
 }
+graphed_act_confirmed() {  # and the graphed act (on by default with the graphed update)?
+  python -c "import json,sys; c=json.load(open('$OUT/gpu_check.json')); sys.exit(0 if c.get('graphed_act', {}).get('ok') else 1)" 2>/dev/null
+}
 
 pack() {  # the pipeline folder with only the last checkpoint of each run, in 15 MB parts under $OUT
   local folder=${1%/}  # (a file that comes back is at most 16 MiB; the parts are rejoined with cat)
@@ -83,8 +86,8 @@ if [ "$PHASE" = start ]; then
   best=""
   learners=("" "agent.graphed_update=false" "agent.graphed_update=false agent.tf32_matmul=false")
   [ -n "${BENCH_DEFAULT_ONLY:-}" ] && learners=("" "agent.graphed_update=false")  # the defaults and rsl-rl's update
-  [ -n "${BENCH_GRAPHED_ACT:-}" ] && learners+=("agent.graphed_act=true")  # the rollout's inference as a graph too
-  [ "${BENCH_GRAPHED_ACT:-}" = only ] && learners=("" "agent.graphed_act=true")  # just the defaults against it
+  [ -n "${BENCH_GRAPHED_ACT:-}" ] && learners+=("agent.graphed_act=false")  # the rollout's inference eager
+  [ "${BENCH_GRAPHED_ACT:-}" = only ] && learners=("" "agent.graphed_act=false")  # just the defaults against it
   timeout $(( $(left) < 330 ? $(left) - 10 : 330 )) python scripts/benchmark.py --task G1-Stones-Teacher --num-envs 4096 \
     --steps 30 --repeats 3 --ppo-iters 3 --out $W/bench.json \
     --update-variants "${learners[@]}" \
@@ -125,6 +128,9 @@ if [ "$PHASE" = start ]; then
   if [[ "$best" != *graphed_update=false* ]] && ! graphed_confirmed; then
     best="$(echo "$best" | sed 's/agent.graphed_update=true//') agent.graphed_update=false"; echo "$best" > "$ENV_VARIANT_FILE"
     echo "graphed learners not confirmed by gpu_check: training without them ('$best')"
+  elif [[ "$best" != *graphed_act=false* ]] && ! graphed_act_confirmed; then
+    best="$best agent.graphed_act=false"; echo "$best" > "$ENV_VARIANT_FILE"
+    echo "graphed act not confirmed by gpu_check: training with the eager act ('$best')"
   fi
   if [ -z "${SKIP_CHECK:-}" ]; then
     grep -E '"(ok|first_step_obs_max_abs_diff|obs_max_abs_diff|eager_vs_eager_obs_max_abs_diff|max_weight_diff|max_weight_change|captured)"' "$OUT/gpu_check.json" \
@@ -160,6 +166,8 @@ PY
     timeout 150 python scripts/gpu_check.py --num-envs 64 --steps 12 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
     if ! graphed_confirmed; then
       best="$best agent.graphed_update=false"; echo "graphed learners not confirmed by gpu_check: training without them"
+    elif ! graphed_act_confirmed; then
+      best="$best agent.graphed_act=false"; echo "graphed act not confirmed by gpu_check: training with the eager act"
     fi
     grep -E '"(ok|max_weight_diff|max_weight_change|captured)"' "$OUT/gpu_check.json" || tail -n 20 $W/gpu_check.log
   fi

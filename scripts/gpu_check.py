@@ -95,9 +95,10 @@ def graphed_distillation_check(device: str) -> dict:
 
 
 def graphed_act_check(device: str) -> dict:
-    """GraphedPPO's graphed ``act`` (``agent.graphed_act``, opt-in) against rsl-rl's ``act``: 8 calls
-    at 4096 envs, the last 5 graph replays on CUDA (values and distribution parameters must agree;
-    the stored log-prob must be that of the graph's own sample; each replay must draw anew)."""
+    """GraphedPPO's graphed ``act`` (``agent.graphed_act``, on with the graphed update) against
+    rsl-rl's ``act``: 8 calls at 4096 envs, the last 5 graph replays on CUDA (values and
+    distribution parameters must agree; the stored log-prob must be that of the graph's own sample;
+    each replay must draw anew)."""
     from robot_rl.training.graphed_ppo_check import compare_act
 
     return compare_act(device, calls=8, num_envs=4096 if device == "cuda" else 16)
@@ -127,7 +128,7 @@ def main(argv=None) -> int:
     first_obs_diff = max(float((a[0][0][g] - b[0][0][g]).abs().max()) for g in a[0][0])
     update = graphed_update_check("cuda" if torch.cuda.is_available() else "cpu")
     distillation = graphed_distillation_check("cuda" if torch.cuda.is_available() else "cpu")
-    try:  # opt-in: reported, not part of "ok"
+    try:  # reported on its own, not part of "ok": device_run.sh turns only the graphed act off when it fails
         act = graphed_act_check("cuda" if torch.cuda.is_available() else "cpu")
     except Exception as err:  # noqa: BLE001 - the other checks' results still get written
         act = {"ok": False, "error": f"{type(err).__name__}: {err}"}

@@ -133,12 +133,13 @@ class AgentCfg:
     steps/s, weights within 3e-6 of rsl-rl's update (``scripts/gpu_check.py``); distillation (sixth
     session): iteration 2.70 -> 1.42 s, weights within 6e-7."""
 
-    graphed_act: bool = False
+    graphed_act: bool | None = None
     """With ``graphed_update`` (GraphedPPO): also run the rollout's policy and value inference
-    (rsl-rl's ``PPO.act``: actor, action sample, critic, log-prob) as one replayed CUDA graph. The
-    sixth session's H100 sections put ``act`` at 18 ms of a 261 ms iteration (0.76 ms per env step
-    for two small MLPs). Off until measured on a GPU (``scripts/gpu_check.py`` compares it with
-    rsl-rl's ``act``; prediction in docs/benchmarks.md); eager, and identical to rsl-rl's, on the CPU."""
+    (rsl-rl's ``PPO.act``: actor, action sample, critic, log-prob) as one replayed CUDA graph. None
+    (auto): on wherever ``graphed_update`` is. Measured on an H100 at 4096 envs (eighth session,
+    docs/benchmarks.md): ``act`` 8.0 -> 4.6 ms per iteration, 405 k -> 409 k env steps/s; equal to
+    rsl-rl's ``act`` in values and distribution (``scripts/gpu_check.py``); the finetune trained
+    812 iterations with it. Eager, and identical to rsl-rl's, on the CPU."""
 
 
 def resolve_auto_flags(cfg: AgentCfg, device: str, world_size: int = 1) -> AgentCfg:
@@ -178,7 +179,7 @@ def to_rsl_rl(cfg: AgentCfg) -> dict:
         algorithm = "robot_rl.training.graphed_ppo:GraphedPPO" if cfg.graphed_update else "rsl_rl.algorithms.PPO"
         base["algorithm"] = {"class_name": algorithm, **ppo}
         if cfg.graphed_update:
-            base["algorithm"]["graphed_act"] = cfg.graphed_act
+            base["algorithm"]["graphed_act"] = cfg.graphed_act is not False  # None: with the update
         elif cfg.graphed_act:
             raise ValueError("agent.graphed_act=true needs agent.graphed_update (GraphedPPO); "
                              "set agent.graphed_update=true or drop agent.graphed_act")

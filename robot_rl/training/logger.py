@@ -10,6 +10,13 @@ Here a step only adds to the running sums and keeps the done mask and the sums a
 the device. The finished episodes are read once per iteration, just before ``log()``, in
 rsl-rl's order (step by step, env ids ascending), so ``rewbuffer`` / ``lenbuffer`` and the
 logged "Mean reward" / "Mean episode length" are exactly rsl-rl's (``tests/test_logger.py``).
+
+The episode extras (reward terms, terrain levels, curriculum values: ~40 keys, one dict per env
+step) are reduced the same way. rsl-rl's ``log`` builds each key's mean on the device from one
+``torch.cat`` per step (24 per key) and reads it back on its own (``add_scalar`` and the console
+line): ~1000 small kernels and ~80 host syncs per iteration. Here each key is one ``cat`` and one
+``mean``, all means are read in one copy, and rsl-rl's loop then runs on those host values (the
+same means, the same tags and console lines).
 """
 
 from __future__ import annotations
@@ -58,6 +65,33 @@ class DeviceEpisodeLogger(Logger):
         self.rewbuffer.extend(finished[0].tolist())
         self.lenbuffer.extend(finished[1].tolist())
 
+    def reduce_extras(self) -> None:
+        """Replace the per-step extras by one dict of their means, read from the device at once.
+
+        A key's mean is over all its values in all steps, as rsl-rl's (a step without the key
+        adds nothing; a Python number counts as one float32 value)."""
+        if not self.ep_extras:
+            return
+        keys = list(dict.fromkeys(k for step in self.ep_extras for k in step))
+        means = []
+        for k in keys:
+            given = [step[k] for step in self.ep_extras if k in step]
+            parts = [v.to(self.device).reshape(-1) for v in given if isinstance(v, torch.Tensor)]
+            numbers = [float(v) for v in given if not isinstance(v, torch.Tensor)]
+            if numbers:  # one small tensor for all of a key's Python numbers
+                parts.append(torch.tensor(numbers, dtype=torch.float32, device=self.device))
+            means.append(torch.cat(parts).float().mean())  # cat promotes int and bool parts
+        values = torch.stack(means).cpu()  # the one host read of the extras
+        self.ep_extras = [{k: values[i:i + 1] for i, k in enumerate(keys)}]
+
     def log(self, *args, **kwargs) -> None:
         self.flush()
-        super().log(*args, **kwargs)
+        self.reduce_extras()
+        # rsl-rl's log moves each extra to ``self.device`` before its mean: on the host values that
+        # would be one copy and one read per key again, so it runs with the host as its device
+        # (it uses the device for nothing else)
+        device, self.device = self.device, "cpu"
+        try:
+            super().log(*args, **kwargs)
+        finally:
+            self.device = device
