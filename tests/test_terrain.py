@@ -269,3 +269,27 @@ def test_sorted_lookup_equals_the_general_one_on_every_course_type():
     y = (torch.rand(200, 500, generator=gen) - 0.5) * 1.2
     pts = torch.stack((x, y), dim=-1)
     assert torch.equal(terrain_height_sorted(pts, table), terrain_height(pts, table))
+
+
+def test_curriculum_state_round_trip_and_a_different_world_count():
+    from robot_rl.terrains.curriculum import TerrainCurriculum
+
+    cfg = TerrainConfig(max_level=5)
+    a = TerrainCurriculum(cfg, 6)
+    a.levels.copy_(torch.tensor([0, 1, 2, 3, 4, 5]))
+    a.streak.copy_(torch.tensor([1, 0, 1, 0, 1, 0]))
+    b = TerrainCurriculum(cfg, 6)
+    held = b.levels  # captured graphs hold this tensor: loading must write into it
+    b.load_state_dict(a.state_dict())
+    assert b.levels is held and b.levels.tolist() == [0, 1, 2, 3, 4, 5] and b.streak.tolist() == [1, 0, 1, 0, 1, 0]
+    # 1000 worlds from a 4-world state: only saved levels, in about their proportions, no streaks
+    c = TerrainCurriculum(cfg, 1000)
+    c.load_state_dict({"levels": torch.tensor([1, 1, 1, 4]), "streak": torch.tensor([2, 2, 2, 2])},
+                      generator=torch.Generator().manual_seed(0))
+    assert set(c.levels.tolist()) == {1, 4} and 0.2 < float((c.levels == 4).float().mean()) < 0.3
+    assert int(c.streak.sum()) == 0
+    low = TerrainCurriculum(TerrainConfig(max_level=2), 6)
+    low.load_state_dict(a.state_dict())
+    assert low.levels.tolist() == [0, 1, 2, 2, 2, 2]  # capped to this config's max_level
+    with pytest.raises(ValueError, match="damaged"):
+        b.load_state_dict({"levels": torch.tensor([-1, 0, 0, 0, 0, 0]), "streak": torch.zeros(6)})

@@ -163,3 +163,40 @@ def test_a_frozen_actor_normaliser_keeps_the_statistics_it_was_loaded_with(tmp_p
 def test_the_finetune_freezes_its_actor_normaliser():
     cfg = resolve_train_cfg([], ["task=G1-Stones-Finetune"])
     assert cfg.agent.actor.freeze_normalizer and not cfg.agent.critic.freeze_normalizer
+
+
+def test_a_resumed_run_keeps_its_terrain_levels(tmp_path, caplog):
+    """The checkpoint carries the curriculum's per-world levels; a resume starts from them (and
+    builds each world's course at its level) instead of from level 0."""
+    import logging
+
+    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
+
+    stones = ("task=G1-Stones-Teacher", "env.levels.mode=curriculum")
+    run = train(_cfg(tmp_path, *stones))
+    state = torch.load(latest_checkpoint(run), weights_only=True)["infos"]["env_state"]
+    assert state["terrain_curriculum"]["levels"].shape == (4,)
+    # as if the run had climbed: levels 3, 1, 4, 2 (streaks 1, 0, 0, 2)
+    ckpt = torch.load(run / "model_1.pt", weights_only=False)
+    ckpt["infos"]["env_state"]["terrain_curriculum"] = {"levels": torch.tensor([3, 1, 4, 2]),
+                                                        "streak": torch.tensor([1, 0, 0, 2])}
+    torch.save(ckpt, run / "model_1.pt")
+    seen = {}
+    load = ManagerBasedRLEnv.load_state_dict
+
+    def spy(self, state):
+        load(self, state)
+        seen["levels"] = self.terrain.curriculum.levels.clone()
+        seen["course_levels"] = self.terrain.table.level.clone()
+
+    ManagerBasedRLEnv.load_state_dict = spy
+    try:
+        with caplog.at_level(logging.INFO):
+            train(_cfg(tmp_path, *stones, f"resume={run}", "agent.max_iterations=3"))
+    finally:
+        ManagerBasedRLEnv.load_state_dict = load
+    assert seen["levels"].tolist() == [3, 1, 4, 2]
+    assert seen["course_levels"].tolist() == [3, 1, 4, 2]  # the courses were rebuilt at those levels
+    assert "terrain curriculum resumed at mean level 2.50" in caplog.text
+    later = torch.load(latest_checkpoint(run), weights_only=True)["infos"]["env_state"]["terrain_curriculum"]
+    assert (later["levels"] >= torch.tensor([3, 1, 4, 2])).all()  # levels never go down

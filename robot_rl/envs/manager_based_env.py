@@ -346,6 +346,25 @@ class ManagerBasedRLEnv:
     def get_observations(self) -> dict[str, torch.Tensor]:
         return self.obs_buf
 
+    # -- what a checkpoint keeps of the env -----------------------------------------------------
+
+    def state_dict(self) -> dict:
+        """The env state a resumed run needs to go on where it stopped: the terrain curriculum's
+        per-world levels and streaks. (Step-driven curricula follow ``common_step_counter``, which
+        the trainer sets from the iteration.)"""
+        return {"terrain_curriculum": self.terrain.curriculum.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Continue from ``state_dict()``'s output, then reset every world so that its course is
+        one of its loaded level (a resume starts new episodes anyway)."""
+        unknown = set(state) - {"terrain_curriculum"}
+        if unknown:
+            raise ValueError(f"unknown env state entries {sorted(unknown)}; this env keeps 'terrain_curriculum'")
+        if "terrain_curriculum" in state:
+            gen = torch.Generator().manual_seed(self.seed + 23)
+            self.terrain.curriculum.load_state_dict(state["terrain_curriculum"], generator=gen)
+        self.reset()
+
     def reset(self):
         """Reset every world (new courses at their current levels); returns ``(obs groups, extras)``."""
         all_ids = torch.arange(self.num_envs, device=self.device)

@@ -55,5 +55,12 @@ class RslRlVecEnv(VecEnv):
         obs, extras = self.env.reset()
         return self._wrap(obs), extras
 
+    def state_dict(self) -> dict:
+        """The wrapped env's checkpointed state (``ManagerBasedRLEnv.state_dict``)."""
+        return self.env.state_dict()
+
+    def load_state_dict(self, state: dict) -> None:
+        self.env.load_state_dict(state)
+
     def close(self) -> None:
         self.env.close()

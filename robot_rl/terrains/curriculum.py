@@ -41,6 +41,30 @@ class TerrainCurriculum:
         self.levels.copy_(torch.where(mask, levels, self.levels))
         return self.levels
 
+    def state_dict(self) -> dict[str, torch.Tensor]:
+        """Per-world ``levels`` and success ``streak`` [num_envs] (host copies): what a checkpoint
+        keeps so that a resumed run does not start its curriculum over."""
+        return {"levels": self.levels.cpu().clone(), "streak": self.streak.cpu().clone()}
+
+    def load_state_dict(self, state: dict, generator: torch.Generator | None = None) -> None:
+        """Continue from a saved state, in place (captured graphs hold these tensors).
+
+        A state saved with another number of worlds keeps its level distribution: each world draws
+        a saved world's level (``generator``, on the host), with no streak. Levels above this
+        config's ``max_level`` are capped to it."""
+        levels = torch.as_tensor(state["levels"], dtype=torch.long).cpu()
+        streak = torch.as_tensor(state.get("streak", torch.zeros_like(levels)), dtype=torch.long).cpu()
+        if levels.dim() != 1 or levels.numel() == 0 or streak.shape != levels.shape:
+            raise ValueError(f"a terrain curriculum state needs levels and streak of one shape [num_envs], "
+                             f"got {tuple(levels.shape)} and {tuple(streak.shape)}")
+        if bool((levels < 0).any()):
+            raise ValueError("a terrain curriculum state has negative levels: the checkpoint is damaged")
+        if levels.numel() != self.num_envs:
+            pick = torch.randint(0, levels.numel(), (self.num_envs,), generator=generator)
+            levels, streak = levels[pick], torch.zeros(self.num_envs, dtype=torch.long)
+        self.levels.copy_(levels.clamp_max(self.cfg.max_level).to(self.device))
+        self.streak.copy_(streak.to(self.device))
+
     def level_histogram(self) -> torch.Tensor:
         """[num_levels] fraction of worlds at each level."""
         return level_fractions(self.levels, self.cfg.num_levels)

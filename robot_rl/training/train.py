@@ -24,7 +24,7 @@ from robot_rl.sim import resolve_device
 from robot_rl.training.agent_cfg import AgentCfg, resolve_auto_flags, to_rsl_rl
 from robot_rl.training.checkpoints import resolve_checkpoint
 from robot_rl.training.distributed import configure_for_rank
-from robot_rl.training.runners import BCRunner, PPORunner
+from robot_rl.training.runners import ENV_STATE_KEY, BCRunner, PPORunner
 
 log = logging.getLogger(__name__)
 
@@ -217,7 +217,14 @@ def train(cfg: TrainCfg, on_run_dir=None) -> Path | None:
     start_it = 0
     if cfg.resume:
         ckpt = resolve_checkpoint(cfg.resume)  # every rank loads the same checkpoint
-        runner.load(str(ckpt), map_location=str(env.device))
+        infos = runner.load(str(ckpt), map_location=str(env.device))
+        if isinstance(infos, dict) and ENV_STATE_KEY in infos:
+            env.load_state_dict(infos[ENV_STATE_KEY])  # the terrain levels the run had reached
+            log.info("terrain curriculum resumed at mean level %.2f",
+                     float(env.terrain.curriculum.levels.float().mean()))
+        else:
+            log.warning("%s keeps no env state (written before checkpoints did): the terrain curriculum "
+                        "starts again from its initial level", ckpt)
         start_it = runner.current_learning_iteration + 1
         runner.current_learning_iteration = start_it
         # step-driven curricula (the finetune's noise ramp) go on where the run stopped
