@@ -200,3 +200,33 @@ def test_a_resumed_run_keeps_its_terrain_levels(tmp_path, caplog):
     assert "terrain curriculum resumed at mean level 2.50" in caplog.text
     later = torch.load(latest_checkpoint(run), weights_only=True)["infos"]["env_state"]["terrain_curriculum"]
     assert (later["levels"] >= torch.tensor([3, 1, 4, 2])).all()  # levels never go down
+
+
+def test_an_old_checkpoint_gets_the_logged_levels_back(tmp_path):
+    """scripts/restore_curriculum_levels.py: a checkpoint without env state gets per-world levels
+    whose histogram is the Terrain/level_frac_* the run logged at that iteration."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "restore_curriculum_levels", Path(__file__).resolve().parents[1] / "scripts" / "restore_curriculum_levels.py")
+    restore = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(restore)
+    levels = restore.levels_from_fractions([0.0005, 0.052, 0.459, 0.465, 0.0235], 4096)
+    assert levels.numel() == 4096 and torch.bincount(levels).tolist() == [2, 213, 1880, 1905, 96]
+    run = train(_cfg(tmp_path, "task=G1-Stones-Teacher", "env.levels.mode=curriculum"))
+    ckpt_path = latest_checkpoint(run)
+    ckpt = torch.load(ckpt_path, weights_only=False)
+    ckpt["infos"] = None  # as written before checkpoints kept the env state
+    torch.save(ckpt, ckpt_path)
+    from torch.utils.tensorboard import SummaryWriter
+
+    it = torch.load(ckpt_path, weights_only=False)["iter"]
+    with SummaryWriter(str(run)) as writer:  # what a run that had climbed would have logged
+        for level, frac in enumerate([0.25, 0.5, 0.25, 0.0]):
+            writer.add_scalar(f"Terrain/level_frac_{level}", frac, it)
+            writer.add_scalar(f"Terrain/level_frac_{level}", 1.0 - frac, it + 1)  # a later iteration
+    got = restore.restore(ckpt_path, num_envs=8)
+    kept = torch.load(ckpt_path, weights_only=True)["infos"]["env_state"]["terrain_curriculum"]
+    assert torch.equal(kept["levels"], got) and torch.bincount(got).tolist() == [2, 4, 2]
+    with pytest.raises(SystemExit, match="already keeps"):
+        restore.restore(ckpt_path, num_envs=8)
