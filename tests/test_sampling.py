@@ -36,3 +36,17 @@ def test_the_draw_has_the_policys_mean_and_std_and_never_calls_torch_normal(monk
 def test_an_actor_without_a_gaussian_is_left_alone():
     assert not make_sampling_host_free(_Actor(None))
     assert not make_sampling_host_free(nn.Linear(2, 2))
+
+
+def test_the_trainer_gives_rsl_rls_ppo_the_host_free_draw_too(tmp_path):
+    """Multi-GPU runs train with rsl-rl's own PPO (no graphed update): its sampler is replaced too."""
+    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
+    from robot_rl.training.train import build_runner, resolve_train_cfg
+
+    cfg = resolve_train_cfg([], ["task=G1-Flat-Baseline", "env.num_envs=2", "device=cpu",
+                                 "agent.graphed_update=false", f"log_root={tmp_path}"])
+    env = ManagerBasedRLEnv(cfg.env, device="cpu")
+    runner = build_runner(cfg, env, None)
+    assert type(runner.alg).__name__ == "PPO"
+    assert runner.alg.actor.distribution.sample.__func__.__name__ == "_sample_without_host_read"
+    env.close()

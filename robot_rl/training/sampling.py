@@ -9,7 +9,9 @@ the capture of ``agent.graphed_act`` on the H100, 2026-12-13).
 
 ``mean + std * eps`` with ``eps`` from the in-place ``normal_()`` (what ``Normal.rsample`` does) is
 the same distribution without the check; the std is clamped to a positive range by rsl-rl before
-it gets here, so the check has nothing to catch.
+it gets here, so the check has nothing to catch. GraphedPPO installs it on its actor, and the
+trainer on rsl-rl's own PPO (``agent.graphed_update=false``, multi-GPU runs). Measured on an H100
+(docs/benchmarks.md, eighth session): host syncs per iteration 53 -> 5, 382 k -> 405 k env steps/s.
 """
 
 from __future__ import annotations

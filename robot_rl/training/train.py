@@ -25,6 +25,7 @@ from robot_rl.training.agent_cfg import AgentCfg, resolve_auto_flags, to_rsl_rl
 from robot_rl.training.checkpoints import resolve_checkpoint
 from robot_rl.training.distributed import configure_for_rank
 from robot_rl.training.runners import ENV_STATE_KEY, BCRunner, PPORunner
+from robot_rl.training.sampling import make_sampling_host_free
 
 log = logging.getLogger(__name__)
 
@@ -171,7 +172,10 @@ def build_runner(cfg: TrainCfg, env: ManagerBasedRLEnv, run_dir: Path | None):
     rsl_cfg = to_rsl_rl(agent)
     rsl_cfg["seed"] = cfg.seed
     runner_cls = PPORunner if cfg.agent.runner == "ppo" else BCRunner
-    return runner_cls(vec, rsl_cfg, log_dir=str(run_dir) if run_dir else None, device=str(env.device))
+    runner = runner_cls(vec, rsl_cfg, log_dir=str(run_dir) if run_dir else None, device=str(env.device))
+    if cfg.agent.runner == "ppo":  # rsl-rl's PPO too (multi-GPU runs): no host read per action sample
+        make_sampling_host_free(runner.alg.actor)
+    return runner
 
 
 def freeze_loaded_normalizers(runner, agent: AgentCfg) -> None:
