@@ -77,7 +77,7 @@ def cmd_pipeline(args: list[str]) -> int:
             cfg.common.append(o)
     from robot_rl.training.pipeline import VARIANT_OVERRIDES
 
-    if cfg.variant not in VARIANT_OVERRIDES:
+    if cfg.variant is not None and cfg.variant not in VARIANT_OVERRIDES:  # None: proposed, or the resumed one
         raise ConfigError(f"unknown variant '{cfg.variant}'; variants: {sorted(VARIANT_OVERRIDES)}")
     run_pipeline(cfg)
     return 0

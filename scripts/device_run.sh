@@ -32,6 +32,8 @@
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
 # (RUN_DIR=<folder> reads them from elsewhere: tests/test_device_run.py).
+# VARIANT=fixed_T|no_momentum: start (and continue) an ablation's pipeline in its own folder on the
+# device; keep its parts apart too (e.g. .device/run_fixed_T, carried and read with RUN_DIR).
 set -u
 export PYTHONPATH=/root/site:$PWD PYTHONUNBUFFERED=1
 python -c "import mujoco_warp, rsl_rl, gymnasium" 2>/dev/null || { echo "NO_STACK: make the bootstrap calls first and start the work call with bash scripts/device_install.sh (docs/device/README.md)"; exit 3; }
@@ -42,7 +44,9 @@ nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader
 W=${WORK_DIR:-/root}  # scratch folder (logs, pipeline) on the device
 mkdir -p "$W"
 rc=0  # the pipeline's exit status, returned after whatever it left is packed
-PL_ROOT=$W/pl
+VARIANT=${VARIANT:-proposed}  # start: the pipeline's planner variant (proposed, fixed_T, no_momentum)
+case "$VARIANT" in proposed|fixed_T|no_momentum) ;; *) echo "VARIANT must be proposed, fixed_T or no_momentum, got '$VARIANT'"; exit 2;; esac
+PL_ROOT=$W/pl; [ "$VARIANT" = proposed ] || PL_ROOT=$W/pl_$VARIANT  # one pipeline per folder: continue takes the one it finds
 ENV_VARIANT_FILE=$W/env_variant.txt
 NUM_ENVS=${NUM_ENVS:-4096}; EVAL_ENVS=${EVAL_ENVS:-1024}  # smaller for a dry run on a CPU
 # warp's compiled kernels: a fresh machine spends ~76 s compiling them in its first env build. A
@@ -140,7 +144,7 @@ if [ "$PHASE" = start ]; then
   [ -n "${SKIP_TRAIN:-}" ] && { cp $W/gpu_check.log "$OUT/" 2>/dev/null; return_warp_cache; exit 0; }
   train_s=$(( $(left) - 75 ))
   echo "teacher: $train_s s"
-  python -m robot_rl pipeline root=$PL_ROOT env.num_envs=$NUM_ENVS $best \
+  python -m robot_rl pipeline root=$PL_ROOT variant=$VARIANT env.num_envs=$NUM_ENVS $best \
     teacher.max_time_s=$train_s teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \
     > $W/train.log 2>&1 || rc=$?
   folder=$(ls -d $PL_ROOT/*/ | head -n 1)

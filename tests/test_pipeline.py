@@ -210,3 +210,22 @@ def test_an_explicit_commit_wins_over_the_trees_git_state(monkeypatch):
     monkeypatch.delenv("ROBOT_RL_COMMIT")
     commit = provenance("cpu")["commit"]
     assert commit is None or commit != "abc1234" and len(commit.split("+")[0]) >= 7
+
+
+def test_a_continued_ablation_keeps_its_planner_in_the_stages_it_starts_again(tmp_path):
+    """resume= without variant= continues the recorded variant: a stage that starts again (here
+    the finetune after reopen=distill) gets the ablation's overrides, and the manifest keeps its
+    variant; a different variant for the same pipeline is refused."""
+    import pytest
+
+    from robot_rl.config import ConfigError, load_yaml
+
+    folder = run_pipeline(PipelineCfg(root=str(tmp_path), variant="fixed_T", common=COMMON))
+    assert folder.name.endswith("_fixed_T")
+    again = run_pipeline(PipelineCfg(resume=str(folder), reopen="distill", common=COMMON))
+    manifest = json.loads((again / "pipeline.json").read_text())
+    assert manifest["variant"] == "fixed_T"
+    finetune_cfg = load_yaml(Path(manifest["stages"]["finetune"]["run_dir"]) / "config.yaml")
+    assert finetune_cfg["env"]["reference"]["fixed_step_time"] == 0.4
+    with pytest.raises(ConfigError, match="recorded as 'fixed_T'"):
+        run_pipeline(PipelineCfg(resume=str(folder), variant="proposed", common=COMMON))

@@ -19,7 +19,7 @@ import logging
 import os
 import subprocess
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
@@ -46,8 +46,10 @@ VARIANT_OVERRIDES: dict[str, list[str]] = {
 class PipelineCfg:
     """Which tasks make up the stages, and the overrides common to all of them."""
 
-    variant: Literal["proposed", "fixed_T", "no_momentum"] = "proposed"
-    """Planner variant: the proposed method or one of the two ablations."""
+    variant: Literal["proposed", "fixed_T", "no_momentum"] | None = None
+    """Planner variant: the proposed method or one of the two ablations. None: "proposed" for a
+    new pipeline, the recorded one for ``resume`` (a different one given there is refused: the
+    stages of one pipeline share their planner)."""
 
     root: str = "logs/pipeline"
     """Folder under which a new pipeline folder is created."""
@@ -189,9 +191,17 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
         if not (folder / "pipeline.json").is_file():
             raise FileNotFoundError(f"{folder} is not a pipeline folder (no pipeline.json)")
     else:
+        cfg = replace(cfg, variant=cfg.variant or "proposed")
         folder = Path(cfg.root) / f"{time.strftime('%Y-%m-%d_%H-%M-%S')}_{cfg.variant}"
         folder.mkdir(parents=True, exist_ok=False)
     manifest = Manifest(folder)
+    recorded = manifest.data.get("variant")
+    if cfg.resume and recorded is not None:
+        if cfg.variant is not None and cfg.variant != recorded:
+            raise ConfigError(f"variant={cfg.variant} for a pipeline recorded as {recorded!r} ({folder}); "
+                              "drop variant= to continue it, or start a new pipeline for that variant")
+        cfg = replace(cfg, variant=recorded)
+    cfg = replace(cfg, variant=cfg.variant or "proposed")
     manifest.data["variant"] = cfg.variant
     if cfg.reopen is not None:
         reopen_stage(manifest, cfg.reopen)
