@@ -8,6 +8,12 @@
 #       fastest learner: the teacher trains until the call's deadline and stops resumably.
 #       SKIP_TRAIN=1 stops after the checks; a later SKIP_BENCH=1 call on the same warm machine
 #       trains with the learner that call picked.
+#   RUN_NAME=<name> TRAIN_ARGS="<robot-rl train arguments>" bash scripts/device_run.sh train <call-seconds>
+#       one run outside the pipeline (the end-to-end baseline, Table I's first column) until the
+#       deadline; its parts come back like a pipeline's and, carried in .device/run_<name> (or
+#       RUN_DIR), resume it in the next train call. INIT_FROM=<other name>: a new run starts from
+#       that run's last checkpoint (its parts carried in .device/run_<other name>, or INIT_DIR), e.g. the
+#       baseline's stones stage from its flat stage.
 #   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> [<finetune_s>]]
 #       the carried pipeline (.device/run/pipeline.tar.part.*, as the last call returned them)
 #       resumes. With teacher_s alone the teacher trains that long more and stays open. With
@@ -37,7 +43,8 @@
 set -u
 export PYTHONPATH=/root/site:$PWD PYTHONUNBUFFERED=1
 python -c "import mujoco_warp, rsl_rl, gymnasium" 2>/dev/null || { echo "NO_STACK: make the bootstrap calls first and start the work call with bash scripts/device_install.sh (docs/device/README.md)"; exit 3; }
-PHASE=${1:?start or continue}; CALL_S=${2:?call seconds}
+PHASE=${1:?start, continue or train}; CALL_S=${2:?call seconds}
+case "$PHASE" in start|continue|train) ;; *) echo "the phase must be start, continue or train, got '$PHASE'"; exit 2;; esac
 T0=$(date +%s)
 left() { echo $(( CALL_S - ($(date +%s) - T0) )); }
 nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader
@@ -81,7 +88,30 @@ pack() {  # the pipeline folder with only the last checkpoint of each run, in 15
   ls -la "$OUT"/pipeline.tar.part.*
 }
 
-if [ "$PHASE" = start ]; then
+if [ "$PHASE" = train ]; then
+  # one training run outside the pipeline (the end-to-end baseline): RUN_NAME names it, TRAIN_ARGS
+  # are `robot-rl train`'s arguments for a new run; carried parts (RUN_DIR, default
+  # .device/run_<RUN_NAME>) resume it instead. It trains until the call's deadline.
+  name=${RUN_NAME:?RUN_NAME=<a name for this run, e.g. baseline_flat>}
+  folder=$W/runs/$name; mkdir -p "$folder"
+  carried=${RUN_DIR:-.device/run_$name}
+  if ls "$carried"/pipeline.tar.part.* > /dev/null 2>&1; then
+    cat "$carried"/pipeline.tar.part.* | tar -xf - -C "$W/runs"
+    run=$(ls -d "$folder"/*/*/ | head -n 1)
+    args="resume=${run%/}"
+  else
+    args=${TRAIN_ARGS:?TRAIN_ARGS=<robot-rl train arguments of the new run, e.g. configs/baseline_flat.yaml>}
+    if [ -n "${INIT_FROM:-}" ]; then  # a new run from another one's last checkpoint (carried in .device/run_<INIT_FROM>)
+      cat "${INIT_DIR:-.device/run_$INIT_FROM}"/pipeline.tar.part.* | tar -xf - -C "$W/runs"
+      init=$(ls -d "$W/runs/$INIT_FROM"/*/*/ | head -n 1)
+      args="$args init_checkpoint=${init%/}"
+    fi
+  fi
+  train_s=$(( $(left) - 60 ))
+  echo "$name: $train_s s ($args)"
+  python -m robot_rl train $args log_root=$folder env.num_envs=$NUM_ENVS max_time_s=$train_s \
+    agent.save_interval=50 ${EXTRA_OVERRIDES:-} > $W/train.log 2>&1 || rc=$?
+elif [ "$PHASE" = start ]; then
   if [ -z "${SKIP_BENCH:-}" ]; then
   # one env with the CUDA defaults (masked resets + compiled planner) and five learners on it, to
   # get at the PPO update (0.17 s against the device probe's 70 ms): as configured, TF32 matmuls,

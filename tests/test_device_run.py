@@ -86,3 +86,42 @@ def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
     assert all(manifest["stages"][s]["status"] == "done" for s in ("teacher", "distill", "finetune"))
     assert any(n.endswith("eval/table.md") for n in names)  # the Table I evaluation travels in the parts
     assert sum(n.endswith(".pt") and "/finetune/" in n for n in names) == 1  # only the last checkpoint
+
+
+def _parts_runs(out: Path) -> dict:
+    """Run folder -> checkpoint names in the parts a call returned."""
+    parts = sorted(out.glob("pipeline.tar.part.*"))
+    assert parts, "no parts came back"
+    with tarfile.open(fileobj=io.BytesIO(b"".join(p.read_bytes() for p in parts))) as tar:
+        names = tar.getnames()
+    runs: dict = {}
+    for n in names:
+        if n.endswith(".pt"):
+            runs.setdefault(str(Path(n).parent), []).append(Path(n).name)
+    return runs
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
+def test_train_phase_runs_resumes_and_starts_a_run_from_another(tmp_path):
+    """The end-to-end baseline's calls: a new run, the same run resumed from its returned parts,
+    then its second stage started from the first one's checkpoint (INIT_FROM)."""
+    flat = _run(["train", "45"], tmp_path / "w1", tmp_path / "out1", RUN_NAME="baseline_flat",
+                TRAIN_ARGS="configs/baseline_flat.yaml")
+    assert flat.returncode == 0, flat.stdout[-2000:] + flat.stderr[-2000:]
+    (run, ckpts), = _parts_runs(tmp_path / "out1").items()
+    assert run.startswith("baseline_flat/baseline_flat/") and len(ckpts) == 1  # the last checkpoint only
+    first_it = int(ckpts[0][len("model_"):-3])
+    carried = _carry(tmp_path, "carry_flat", sorted((tmp_path / "out1").glob("pipeline.tar.part.*")))
+    again = _run(["train", "45"], tmp_path / "w2", tmp_path / "out2", run_dir=carried, RUN_NAME="baseline_flat")
+    assert again.returncode == 0, again.stdout[-2000:] + again.stderr[-2000:]
+    assert "resume=" in again.stdout
+    (run2, ckpts2), = _parts_runs(tmp_path / "out2").items()
+    assert run2 == run and int(ckpts2[0][len("model_"):-3]) > first_it  # the same run, further on
+    stones = _run(["train", "45"], tmp_path / "w3", tmp_path / "out3", RUN_NAME="baseline_stones",
+                  TRAIN_ARGS="configs/baseline_stones.yaml", INIT_FROM="baseline_flat",
+                  INIT_DIR=str(_carry(tmp_path, "carry_flat2", sorted((tmp_path / "out2").glob("pipeline.tar.part.*")))))
+    assert stones.returncode == 0, stones.stdout[-2000:] + stones.stderr[-2000:]
+    assert "init_checkpoint=" in stones.stdout
+    (run3, _), = _parts_runs(tmp_path / "out3").items()
+    assert run3.startswith("baseline_stones/baseline_stones/")
