@@ -228,7 +228,7 @@ PY
   last=$(python -c "import json,sys; m=json.load(open('$folder/pipeline.json'))['stages']; \
 print(next((m[s]['final_checkpoint'] for s in ('finetune','distill') if m.get(s,{}).get('status')=='done'), ''))")
   if [ -n "$last" ] && [ "$(left)" -gt 90 ]; then
-    timeout $(( $(left) - 40 )) python -m robot_rl evaluate "student=$last" --num-envs $EVAL_ENVS --max-time-s ${EVAL_MAX_TIME_S:-60} \
+    timeout $(( $(left) - 40 )) python -m robot_rl evaluate "$VARIANT=$last" --num-envs $EVAL_ENVS --max-time-s ${EVAL_MAX_TIME_S:-60} \
       --terrains ${EVAL_TERRAINS:-flat height up_stairs down_stairs} ${EVAL_DIFFICULTIES:+--difficulties $EVAL_DIFFICULTIES} \
       --out $W/eval > $W/eval.log 2>&1 || tail -n 5 $W/eval.log
     cp -r $W/eval "$folder/eval"  # travels inside the pipeline parts (8 files at most come back)
