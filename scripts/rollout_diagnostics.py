@@ -81,7 +81,7 @@ def main(argv=None) -> int:
                       f"episode {env.episode_time_s.mean():.1f} s  penetration {1e3 * deepest:.1f} mm", flush=True)
                 deepest = 0.0
     print(f"terminations over {args.seconds:g} s of {args.num_envs} worlds: "
-          + ", ".join(f"{k} {v}" for k, v in ends.items() if v))
+          + (", ".join(f"{k} {v}" for k, v in ends.items() if v) or "none"))
     return 0
 
 
