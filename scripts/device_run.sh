@@ -88,6 +88,10 @@ pack() {  # the pipeline folder with only the last checkpoint of each run, in 15
   ls -la "$OUT"/pipeline.tar.part.*
 }
 
+unpack_run() {  # unpack_run <parts folder> <run name>: the returned parts of a train call into $W/runs; prints its run folder
+  cat "$1"/pipeline.tar.part.* | tar -xf - -C "$W/runs" && ls -d "$W/runs/$2"/*/*/ | head -n 1
+}
+
 if [ "$PHASE" = train ]; then
   # one training run outside the pipeline (the end-to-end baseline): RUN_NAME names it, TRAIN_ARGS
   # are `robot-rl train`'s arguments for a new run; carried parts (RUN_DIR, default
@@ -96,14 +100,12 @@ if [ "$PHASE" = train ]; then
   folder=$W/runs/$name; mkdir -p "$folder"
   carried=${RUN_DIR:-.device/run_$name}
   if ls "$carried"/pipeline.tar.part.* > /dev/null 2>&1; then
-    cat "$carried"/pipeline.tar.part.* | tar -xf - -C "$W/runs"
-    run=$(ls -d "$folder"/*/*/ | head -n 1)
+    run=$(unpack_run "$carried" "$name")
     args="resume=${run%/}"
   else
     args=${TRAIN_ARGS:?TRAIN_ARGS=<robot-rl train arguments of the new run, e.g. configs/baseline_flat.yaml>}
     if [ -n "${INIT_FROM:-}" ]; then  # a new run from another one's last checkpoint (carried in .device/run_<INIT_FROM>)
-      cat "${INIT_DIR:-.device/run_$INIT_FROM}"/pipeline.tar.part.* | tar -xf - -C "$W/runs"
-      init=$(ls -d "$W/runs/$INIT_FROM"/*/*/ | head -n 1)
+      init=$(unpack_run "${INIT_DIR:-.device/run_$INIT_FROM}" "$INIT_FROM")
       args="$args init_checkpoint=${init%/}"
     fi
   fi

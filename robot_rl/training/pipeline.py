@@ -195,13 +195,12 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
         folder = Path(cfg.root) / f"{time.strftime('%Y-%m-%d_%H-%M-%S')}_{cfg.variant}"
         folder.mkdir(parents=True, exist_ok=False)
     manifest = Manifest(folder)
-    recorded = manifest.data.get("variant")
-    if cfg.resume and recorded is not None:
-        if cfg.variant is not None and cfg.variant != recorded:
+    if cfg.resume:
+        recorded = manifest.data.get("variant")
+        if None not in (cfg.variant, recorded) and cfg.variant != recorded:
             raise ConfigError(f"variant={cfg.variant} for a pipeline recorded as {recorded!r} ({folder}); "
                               "drop variant= to continue it, or start a new pipeline for that variant")
-        cfg = replace(cfg, variant=recorded)
-    cfg = replace(cfg, variant=cfg.variant or "proposed")
+        cfg = replace(cfg, variant=cfg.variant or recorded or "proposed")
     manifest.data["variant"] = cfg.variant
     if cfg.reopen is not None:
         reopen_stage(manifest, cfg.reopen)
