@@ -13,10 +13,14 @@
 set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
 limit=$(( 64 * 1024 * 1024 ))
+# Each file is counted with 1024 bytes more than its size: the transfer packs files like tar does
+# (a 512-byte header, the content padded to 512). Without it the ninth session's work call counted
+# 100 kB under the limit and was refused.
+per_file=1024
 # stat, not du: a tracked file moved aside is not on disk and is not carried
 tree=$( { (git ls-files -z; git ls-files -z --others --exclude-standard) | sort -zu \
-  | xargs -0 stat -c %s 2>/dev/null || true; } | awk '{s += $1} END {print s + 0}')
-bytes() { du -cb "$@" 2>/dev/null | tail -n 1 | cut -f1; }
+  | xargs -0 stat -c %s 2>/dev/null || true; } | awk -v o=$per_file '{s += $1 + o} END {print s + 0}')
+bytes() { find "$@" -type f -printf '%s\n' 2>/dev/null | awk -v o=$per_file '{s += $1 + o} END {print s + 0}'; }
 over=0
 report() {  # report <label> <paths...>
   local label=$1; shift

@@ -24,7 +24,7 @@
 #
 # Everything worth keeping lands in $OUT (8 files at most): bench_teacher.json, gpu_check.json,
 # teacher_rollout.txt (continue: the teacher's last checkpoint rolled out, mean action and noisy),
-# pipeline.tar.part.* (pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
+# pipeline.tar.part.* (a gzip-compressed tar: pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
 # EXTRA_OVERRIDES="k=v ...": continue adds them to the run's own flags (e.g. a learner the bench picked).
 # ROBOT_RL_COMMIT=<hash>: the commit pipeline.json records per session (the device's tree has no git).
@@ -82,14 +82,23 @@ graphed_act_confirmed() {  # and the graphed act (on by default with the graphed
 
 pack() {  # the pipeline folder with only the last checkpoint of each run, in 15 MB parts under $OUT
   local folder=${1%/}  # (a file that comes back is at most 16 MiB; the parts are rejoined with cat)
+  # gzip: the tensorboard events shrink ~3x, the whole ~40 % (the ninth session's 56 MB of parts
+  # would be 34 MB), and what a call carries in is capped at 64 MiB
   (cd "$(dirname "$folder")" && name=$(basename "$folder") \
    && { find "$name" -type f ! -name 'model_*.pt'; for run in "$name"/*/*/; do ls -t "$run"model_*.pt 2>/dev/null | head -n 1; done; } > $W/pack.list \
-   && tar -cf - -T $W/pack.list | split -b 15M - "$OUT/pipeline.tar.part.")
+   && tar -cf - -T $W/pack.list | gzip -6 | split -b 15M - "$OUT/pipeline.tar.part.")
   ls -la "$OUT"/pipeline.tar.part.*
 }
 
+unpack_parts() {  # unpack_parts <parts folder> <destination>: rejoin returned parts and untar them
+  local first z=""  # parts packed before the ninth session are a plain tar, later ones gzip
+  first=$(ls "$1"/pipeline.tar.part.* | head -n 1)
+  [ "$(head -c 2 "$first" | od -An -tx1 | tr -d ' \n')" = 1f8b ] && z=-z
+  cat "$1"/pipeline.tar.part.* | tar -x $z -f - -C "$2"
+}
+
 unpack_run() {  # unpack_run <parts folder> <run name>: the returned parts of a train call into $W/runs; prints its run folder
-  cat "$1"/pipeline.tar.part.* | tar -xf - -C "$W/runs" && ls -d "$W/runs/$2"/*/*/ | head -n 1
+  unpack_parts "$1" "$W/runs" && ls -d "$W/runs/$2"/*/*/ | head -n 1
 }
 
 if [ "$PHASE" = train ]; then
@@ -182,7 +191,7 @@ elif [ "$PHASE" = start ]; then
   folder=$(ls -d $PL_ROOT/*/ | head -n 1)
 else
   TEACHER_S=${3:?}; DISTILL_S=${4:-}; FINETUNE_S=${5:-}
-  mkdir -p $PL_ROOT && cat ${RUN_DIR:-.device/run}/pipeline.tar.part.* | tar -xf - -C $PL_ROOT
+  mkdir -p $PL_ROOT && unpack_parts "${RUN_DIR:-.device/run}" $PL_ROOT
   folder=$(ls -d $PL_ROOT/*/ | head -n 1)
   best=$(python - "$folder" <<'PY'
 import sys, yaml, pathlib

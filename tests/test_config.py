@@ -521,3 +521,21 @@ def test_format_help_lists_nested_fields():
     assert "resume: str | None = None" in text
     assert "curriculum.substeps: int = 4" in text
     assert "robot: str  (required)" in format_help(RequiredCfg)
+
+
+def test_atomic_torch_save_gives_the_file_the_umask_mode(tmp_path):
+    import os
+    import stat
+
+    import torch
+
+    from robot_rl.training.checkpoints import atomic_torch_save
+
+    old = os.umask(0o022)
+    try:
+        path = atomic_torch_save({"iter": 1}, tmp_path / "model_1.pt")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644  # not mkstemp's 0600
+    assert torch.load(path)["iter"] == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model_1.pt"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gzip
 import io
 import json
 import os
@@ -51,6 +52,13 @@ def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
         assert any(n.startswith("warp/") and n.endswith((".o", ".cubin", ".meta")) for n in tar.getnames())
     parts = sorted((tmp_path / "out1").glob("pipeline.tar.part.*"))
     assert parts and all(p.stat().st_size <= 15 * 2**20 for p in parts)
+    joined = b"".join(p.read_bytes() for p in parts)
+    assert joined[:2] == b"\x1f\x8b"  # the parts are a gzip-compressed tar
+    # parts packed before they were compressed (a plain tar) still unpack: the next call gets those
+    plain = tmp_path / "plain_parts"
+    plain.mkdir()
+    (plain / "pipeline.tar.part.aa").write_bytes(gzip.decompress(joined))
+    parts = [plain / "pipeline.tar.part.aa"]
     # teacher only: it stays open, and the call rolls its last checkpoint out (mean action, noisy)
     # ... and a machine given that cache restores it and returns none
     middle = _run(["continue", "250", "2"], tmp_path / "wm", tmp_path / "outm", run_dir=_carry(tmp_path, "outm0", parts),

@@ -129,3 +129,23 @@ def test_the_carry_check_counts_the_tree_on_disk_and_each_calls_paths(tmp_path):
     one = subprocess.run(["bash", "scripts/device_carry.sh", ".device/s1", ".device/s2"], cwd=repo,
                          capture_output=True, text=True)
     assert one.returncode == 1 and one.stdout.startswith("call ")
+
+
+def test_the_carry_check_counts_each_files_packing_overhead(tmp_path):
+    repo = tmp_path / "carry"
+    (repo / "scripts").mkdir(parents=True)
+    shutil.copy(ROOT / "scripts" / "device_carry.sh", repo / "scripts" / "device_carry.sh")
+    subprocess.run(["git", "init", "-q", str(repo)], check=True)
+    (repo / ".gitignore").write_text(".device/\n")
+    (repo / ".device" / "run").mkdir(parents=True)
+    with open(repo / ".device" / "run" / "part", "wb") as f:
+        f.truncate(63 * 1024 * 1024)
+    many = repo / ".device" / "run" / "many"
+    many.mkdir()
+    for i in range(1100):  # 1100 empty files: no bytes, but ~1.1 MB packed
+        (many / f"f{i}").touch()
+    out = subprocess.run(["bash", "scripts/device_carry.sh", ".device/run"], cwd=repo, capture_output=True, text=True)
+    assert out.returncode == 1 and "OVER by" in out.stdout  # 63 MiB of content alone would fit
+    shutil.rmtree(many)
+    out = subprocess.run(["bash", "scripts/device_carry.sh", ".device/run"], cwd=repo, capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout

@@ -62,3 +62,36 @@ def test_mismatch_raises(exported, tmp_path):
     run, _ = exported
     with pytest.raises(ExportMismatchError):
         export_policy(run, tmp_path, atol=-1.0, num_random=4)
+
+
+def test_ship_writes_a_small_checkpoint_that_acts_like_the_run(exported, tmp_path):
+    from robot_rl.tools.export import main, ship_policy
+
+    run, _ = exported
+    res = ship_policy(run, tmp_path / "shipped")
+    shipped = sorted(p.name for p in (tmp_path / "shipped").iterdir())
+    assert shipped == ["config.yaml", "exported", "model_0.pt"]
+    saved = torch.load(tmp_path / "shipped" / "model_0.pt", weights_only=False)
+    assert set(saved) == {"actor_state_dict", "iter", "infos"} and saved["infos"] is None
+    full = sorted(run.glob("model_*.pt"))[-1]
+    assert (tmp_path / "shipped" / "model_0.pt").stat().st_size < full.stat().st_size / 2
+    # the shipped checkpoint gives the same actions as the run's own
+    x = torch.randn(8, 193, generator=torch.Generator().manual_seed(3))
+    with torch.inference_mode():
+        a = load_policy(run, "cpu").policy(TensorDict({"policy": x}, batch_size=[8]))
+        b = load_policy(tmp_path / "shipped", "cpu").policy(TensorDict({"policy": x}, batch_size=[8]))
+    assert torch.equal(a, b)
+    assert res.out_dir == tmp_path / "shipped" / "exported" and res.files["onnx"].is_file()
+    with pytest.raises(ValueError, match="run folder itself"):
+        ship_policy(run, run)
+    with pytest.raises(SystemExit):
+        main([str(run), "--ship", str(tmp_path / "a"), "--out", str(tmp_path / "b")])
+
+
+def test_inference_checkpoint_refuses_a_dict_without_a_policy():
+    from robot_rl.training.checkpoints import inference_checkpoint
+
+    with pytest.raises(ValueError, match="not an rsl-rl checkpoint"):
+        inference_checkpoint({"iter": 3, "optimizer_state_dict": {}})
+    assert set(inference_checkpoint({"student_state_dict": {}, "teacher_state_dict": {}, "iter": 1})) == \
+        {"student_state_dict", "iter", "infos"}

@@ -67,6 +67,13 @@ def test_mixed_course_geometry():
     assert np.all(np.diff(c.footholds[:, 0]) > 0)
     assert c.goal_x < c.box_center[-1, 0] + c.box_half[-1, 0]
     assert build_mixed_course(cfg, seed=3).box_center.tolist() == c.box_center.tolist()
+    # a point belongs to the segment whose stones it has reached, rest platform included
+    first, second = c.segments[0], c.segments[1]
+    assert c.segment_at(first["x_start"] - 0.01) == "start"
+    assert c.segment_at(first["x_start"] + 0.01) == cfg.segments[0]
+    assert c.segment_at(0.5 * (first["x_end"] + second["x_start"])) == cfg.segments[0]  # its rest platform
+    assert c.segment_at(second["x_start"] + 0.01) == cfg.segments[1]
+    assert c.segment_at(1e3) == cfg.segments[-1]
 
 
 def test_rollout_with_pushes_writes_report_and_recording(export_dir, tmp_path):
@@ -76,6 +83,8 @@ def test_rollout_with_pushes_writes_report_and_recording(export_dir, tmp_path):
     assert report.sim_time_s == pytest.approx(3.0, abs=0.03) or report.completed
     assert len(report.pushes) >= 2 and all(abs(np.linalg.norm(p["force"]) - 100.0) < 1e-2 for p in report.pushes)
     assert report.falls_by_cause == {} or sum(report.falls_by_cause.values()) == len(report.falls)
+    assert sum(report.falls_by_segment.values()) == len(report.falls)
+    assert set(report.falls_by_segment) <= {"start", "flat:0.5", "up_stairs:1.0"}
     saved = json.loads((tmp_path / "sim2sim.json").read_text())
     assert saved["settings"]["substeps"] == 10 and saved["settings"]["sim"]["cone"] == "elliptic"
     entities = recorded_entities(tmp_path / "sim2sim.rrd")

@@ -14,6 +14,11 @@ Writes into ``--out`` (default ``<run>/exported``):
   PD gains, control and physics time steps, the height-scan grid, the command and the G1 builder
   settings (``sim2sim`` rebuilds the robot from them).
 
+``--ship <folder>`` makes a folder to hand over or commit: the run's ``config.yaml``, the checkpoint
+cut down to what acts (``inference_checkpoint``: the actor or student with its normaliser, ~1 MB
+instead of ~7) under its own name, and the exports in ``<folder>/exported``; every tool that takes
+a checkpoint takes the shipped one.
+
 Both exported models are checked against the eager rsl-rl policy on observations from the env
 and on random ones around the normaliser's statistics; the largest absolute action difference of
 each is printed, and any above ``--atol`` (default 1e-5) times the largest eager action (at least
@@ -25,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -36,6 +42,7 @@ from tensordict import TensorDict
 from robot_rl.config import to_dict
 from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
 from robot_rl.tools.loading import evaluation_env_cfg, load_policy
+from robot_rl.training.checkpoints import atomic_torch_save, inference_checkpoint, resolve_checkpoint
 
 log = logging.getLogger(__name__)
 
@@ -177,11 +184,33 @@ def export_policy(checkpoint: str | Path, out_dir: str | Path | None = None, ato
     return ExportResult(out_dir=out_dir, files=files, max_abs_diff=diffs, layout=layout)
 
 
+def ship_policy(checkpoint: str | Path, dest: str | Path, **export_kwargs) -> ExportResult:
+    """Copy a run's ``config.yaml`` and its checkpoint's inference part (``model_<it>.pt``) into
+    ``dest`` (created; files already there are replaced, others kept), then export it into
+    ``dest/exported``. ``export_kwargs`` go to ``export_policy``."""
+    ckpt = resolve_checkpoint(checkpoint)
+    config = ckpt.parent / "config.yaml"
+    if not config.is_file():
+        raise FileNotFoundError(f"no config.yaml next to {ckpt}: ship a checkpoint from its run folder")
+    dest = Path(dest)
+    if dest.resolve() == ckpt.parent.resolve():
+        raise ValueError(f"--ship {dest} is the run folder itself; name a new folder")
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(config, dest / "config.yaml")
+    saved = torch.load(ckpt, map_location="cpu", weights_only=False)
+    atomic_torch_save(inference_checkpoint(saved), dest / ckpt.name)
+    log.info("shipped %s (%.1f MB -> %.1f MB) to %s", ckpt, ckpt.stat().st_size / 1e6,
+             (dest / ckpt.name).stat().st_size / 1e6, dest)
+    return export_policy(dest / ckpt.name, dest / "exported", **export_kwargs)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="robot-rl export", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("checkpoint", help="model_<it>.pt or a run folder (latest checkpoint)")
     p.add_argument("--out", default=None, help="output folder (default <run>/exported)")
+    p.add_argument("--ship", default=None, metavar="FOLDER",
+                   help="a folder to hand over: config.yaml, the checkpoint's inference part, exported/ (not with --out)")
     p.add_argument("--atol", type=float, default=1e-5, help="largest allowed |exported - eager| action difference, per unit of the largest action (at least 1)")
     p.add_argument("--num-random", type=int, default=256, help="random observations in the check")
     p.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE", help="changes to the run's config")
@@ -189,10 +218,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    a = build_parser().parse_args(argv)
-    res = export_policy(a.checkpoint, a.out, atol=a.atol, num_random=a.num_random, overrides=a.override)
+    parser = build_parser()
+    a = parser.parse_args(argv)
+    if a.ship is not None and a.out is not None:
+        parser.error("--ship writes its exports into <FOLDER>/exported; leave out --out")
+    if a.ship is not None:
+        res = ship_policy(a.checkpoint, a.ship, atol=a.atol, num_random=a.num_random, overrides=a.override)
+    else:
+        res = export_policy(a.checkpoint, a.out, atol=a.atol, num_random=a.num_random, overrides=a.override)
     print(f"max |torchscript - eager| = {res.max_abs_diff['torchscript']:.3e}, "
-          f"max |onnx - eager| = {res.max_abs_diff['onnx']:.3e} (tolerance {a.atol:.0e})")
+          f"max |onnx - eager| = {res.max_abs_diff['onnx']:.3e} (tolerance {a.atol:.0e} x the largest action)")
     for kind, path in res.files.items():
         print(f"{kind}: {path}")
     return 0

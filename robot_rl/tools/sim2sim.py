@@ -160,6 +160,8 @@ class Sim2SimReport:
     """One entry per fall: time, place and cause."""
     falls_by_cause: dict[str, int] = field(default_factory=dict)
     """Number of falls per failure condition."""
+    falls_by_segment: dict[str, int] = field(default_factory=dict)
+    """Number of falls per course segment (``kind:d``, ``StaticCourse.segment_at``), in course order."""
     pushes: list[dict] = field(default_factory=list)
     """One entry per push applied: time, force, duration."""
     touchdowns: int = 0
@@ -365,7 +367,7 @@ class Sim2Sim:
             why = self.failure(torso_touch, stalled)
             if why is not None:
                 x = float(d.qpos[0])
-                falls.append({"t": round(t, 3), "x": x, "cause": why})
+                falls.append({"t": round(t, 3), "x": x, "cause": why, "segment": c.segment_at(x)})
                 first_fall = x - start_x if first_fall is None else first_fall
                 if scene is not None:
                     scene.set_time(t, k)
@@ -387,10 +389,13 @@ class Sim2Sim:
                       mean_abs_dx=float(np.abs(errs[:, 0]).mean()), mean_abs_dy=float(np.abs(errs[:, 1]).mean()),
                       on_stone_fraction=float(np.mean(on_top)))
         by_cause: dict[str, int] = {}
+        by_segment: dict[str, int] = {}
         for f in falls:
             by_cause[f["cause"]] = by_cause.get(f["cause"], 0) + 1
+            by_segment[f["segment"]] = by_segment.get(f["segment"], 0) + 1
         return Sim2SimReport(sim_time_s=round(t, 4), distance_m=best_x - start_x, first_fall_distance_m=first_fall,
-                             completed=completed, falls=falls, falls_by_cause=by_cause, pushes=pushes,
+                             completed=completed, falls=falls, falls_by_cause=by_cause,
+                             falls_by_segment=by_segment, pushes=pushes,
                              touchdowns=int(len(errs)) + platform_touchdowns,
                              touchdowns_on_platforms=platform_touchdowns, foothold_error=fe,
                              wall_s=time.time() - t0)
@@ -442,6 +447,7 @@ def format_report(r: Sim2SimReport) -> str:
     lines = [f"simulated {r.sim_time_s:.1f} s: distance {r.distance_m:.2f} m, completed {r.completed}",
              f"falls: {len(r.falls)} {r.falls_by_cause}" + (f", first at {r.first_fall_distance_m:.2f} m"
                                                           if r.first_fall_distance_m is not None else ""),
+             *([f"falls by segment: {r.falls_by_segment}"] if r.falls_by_segment else []),
              f"pushes: {len(r.pushes)}",
              f"touchdowns: {r.touchdowns} ({r.touchdowns_on_platforms} on platforms)"]
     if fe.get("count"):

@@ -94,7 +94,7 @@ class StaticCourse:
     goal_x: float
     """Success line [m]."""
     segments: list[dict] = field(default_factory=list)
-    """Per segment: kind, d, x_start, x_end."""
+    """Per segment: name (``kind:d`` as given), kind, d, x_start, x_end [m]."""
     floor_z: float = 0.0
     """Height of the floor plane [m]."""
 
@@ -122,6 +122,17 @@ class StaticCourse:
         feet = table.footholds_w[world].detach().cpu().double().numpy()
         fbox = np.array([box_under(center, half, p[:2]) for p in feet])
         return cls(center, half, kind, feet, fbox, float(table.goal_x[world]))
+
+    def segment_at(self, x: float) -> str:
+        """The segment (``kind:d``) a pelvis at ``x`` [m] is walking: from a segment's first stone up
+        to the next segment's, its rest platform included (a fall there came off that segment);
+        'start' before the first segment."""
+        name = "start"
+        for seg in self.segments:
+            if x < seg["x_start"]:
+                break
+            name = seg.get("name", f"{seg['kind']}:{seg['d']}")
+        return name
 
     def height_at(self, xy: np.ndarray) -> np.ndarray:
         """Terrain height under points ``xy [P, 2]`` (highest box top containing them, else the floor)."""
@@ -220,7 +231,7 @@ def build_mixed_course(cfg: MixedCourseCfg | None = None, seed: int = 0) -> Stat
                 feet.append((x, top, b))
             last_stone_x = x
             near = x + cfg.spacing_min + cfg.spacing_range * d * rng.random() - cfg.spawn_offset
-        segments.append({"kind": kind, "d": d, "x_start": float(x_start), "x_end": float(near)})
+        segments.append({"name": spec, "kind": kind, "d": d, "x_start": float(x_start), "x_end": float(near)})
         last = j == len(cfg.segments) - 1
         length = cfg.end_platform_length if last else cfg.rest_platform_length
         front = platform(near, length, top, platform_feet(near, length))

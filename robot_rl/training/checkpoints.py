@@ -25,12 +25,34 @@ def atomic_torch_save(obj, path: str | os.PathLike) -> Path:
             torch.save(obj, f)
             f.flush()
             os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would hide checkpoints from other users
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
     return path
+
+
+#: what a checkpoint needs for inference and for initialising a later stage from its policy
+INFERENCE_KEYS = ("actor_state_dict", "student_state_dict", "iter")
+
+
+def inference_checkpoint(checkpoint: dict) -> dict:
+    """The part of an rsl-rl checkpoint that acts: the actor's (PPO) or student's (distillation)
+    weights with their input normaliser, and the iteration; no critic, teacher or optimiser state
+    and no env state (a training checkpoint is ~7 times larger). ``infos`` is None.
+
+    Raises ValueError for a dict that holds neither an actor nor a student.
+    """
+    slim = {k: checkpoint[k] for k in INFERENCE_KEYS if k in checkpoint}
+    if "actor_state_dict" not in slim and "student_state_dict" not in slim:
+        raise ValueError(f"not an rsl-rl checkpoint (no actor_state_dict or student_state_dict; keys: "
+                         f"{sorted(checkpoint)})")
+    slim["infos"] = None
+    return slim
 
 
 def latest_checkpoint(run_dir: str | os.PathLike) -> Path | None:
