@@ -13,7 +13,9 @@
 #       deadline; its parts come back like a pipeline's and, carried in .device/run_<name> (or
 #       RUN_DIR), resume it in the next train call. INIT_FROM=<other name>: a new run starts from
 #       that run's last checkpoint (its parts carried in .device/run_<other name>, or INIT_DIR), e.g. the
-#       baseline's stones stage from its flat stage.
+#       baseline's stones stage from its flat stage. EVAL_S=<seconds>: keep that long at the end for
+#       the Table I evaluation of the run's last checkpoint (EVAL_ENVS, EVAL_TERRAINS, ...); its
+#       tables land in <run>/eval inside the returned parts.
 #   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> [<finetune_s>]]
 #       the carried pipeline (.device/run/pipeline.tar.part.*, as the last call returned them)
 #       resumes. With teacher_s alone the teacher trains that long more and stays open. With
@@ -118,10 +120,18 @@ if [ "$PHASE" = train ]; then
       args="$args init_checkpoint=${init%/}"
     fi
   fi
-  train_s=$(( $(left) - 60 ))
+  eval_s=${EVAL_S:-0}  # seconds kept for the Table I evaluation of the run's last checkpoint (0: none)
+  train_s=$(( $(left) - 60 - eval_s ))
   echo "$name: $train_s s ($args)"
   python -m robot_rl train $args log_root=$folder env.num_envs=$NUM_ENVS max_time_s=$train_s \
     agent.save_interval=50 ${EXTRA_OVERRIDES:-} > $W/train.log 2>&1 || rc=$?
+  run_folder=$(ls -d "$folder"/*/*/ | head -n 1)
+  if [ "$eval_s" -gt 0 ] && [ "$rc" = 0 ] && [ -n "$run_folder" ] && [ "$(left)" -gt 90 ]; then
+    timeout $(( $(left) - 40 )) python -m robot_rl evaluate "$name=${run_folder%/}" --num-envs $EVAL_ENVS \
+      --max-time-s ${EVAL_MAX_TIME_S:-60} --terrains ${EVAL_TERRAINS:-flat height up_stairs down_stairs} \
+      ${EVAL_DIFFICULTIES:+--difficulties $EVAL_DIFFICULTIES} --out $W/eval > $W/eval.log 2>&1 || tail -n 5 $W/eval.log
+    [ -d $W/eval ] && cp -r $W/eval "${run_folder}eval"  # travels inside the run's parts
+  fi
 elif [ "$PHASE" = start ]; then
   if [ -z "${SKIP_BENCH:-}" ]; then
   # one env with the CUDA defaults (masked resets + compiled planner) and five learners on it, to

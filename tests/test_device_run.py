@@ -126,10 +126,18 @@ def test_train_phase_runs_resumes_and_starts_a_run_from_another(tmp_path):
     assert "resume=" in again.stdout
     (run2, ckpts2), = _parts_runs(tmp_path / "out2").items()
     assert run2 == run and int(ckpts2[0][len("model_"):-3]) > first_it  # the same run, further on
-    stones = _run(["train", "45"], tmp_path / "w3", tmp_path / "out3", RUN_NAME="baseline_stones",
+    # the stones stage, with its Table I evaluation at the end of the call (EVAL_S)
+    stones = _run(["train", "150"], tmp_path / "w3", tmp_path / "out3", RUN_NAME="baseline_stones",
                   TRAIN_ARGS="configs/baseline_stones.yaml", INIT_FROM="baseline_flat",
-                  INIT_DIR=str(_carry(tmp_path, "carry_flat2", sorted((tmp_path / "out2").glob("pipeline.tar.part.*")))))
+                  INIT_DIR=str(_carry(tmp_path, "carry_flat2", sorted((tmp_path / "out2").glob("pipeline.tar.part.*")))),
+                  EVAL_S="50", EVAL_TERRAINS="flat", EVAL_DIFFICULTIES="high=1.0", EVAL_MAX_TIME_S="2")
     assert stones.returncode == 0, stones.stdout[-2000:] + stones.stderr[-2000:]
     assert "init_checkpoint=" in stones.stdout
     (run3, _), = _parts_runs(tmp_path / "out3").items()
     assert run3.startswith("baseline_stones/baseline_stones/")
+    parts = sorted((tmp_path / "out3").glob("pipeline.tar.part.*"))
+    with tarfile.open(fileobj=io.BytesIO(b"".join(p.read_bytes() for p in parts))) as tar:
+        table = next(n for n in tar.getnames() if n.endswith("/eval/results.json"))
+        results = json.load(tar.extractfile(table))
+    assert table.startswith(run3 + "/eval/")
+    assert results["columns"] == ["baseline_stones"] and results["rows"] == ["Flat (high)"]

@@ -103,12 +103,18 @@ def test_a_wheel_that_needs_pip_is_not_unpacked(tmp_path):
     assert staged.returncode != 0 and ".data folder" in staged.stderr
 
 
-def test_the_carry_check_counts_the_tree_on_disk_and_each_calls_paths(tmp_path):
+def _carry_repo(tmp_path):
+    """A git checkout with device_carry.sh and .device/ ignored, as the real one."""
     repo = tmp_path / "carry"
     (repo / "scripts").mkdir(parents=True)
     shutil.copy(ROOT / "scripts" / "device_carry.sh", repo / "scripts" / "device_carry.sh")
     subprocess.run(["git", "init", "-q", str(repo)], check=True)
     (repo / ".gitignore").write_text(".device/\n")
+    return repo
+
+
+def test_the_carry_check_counts_the_tree_on_disk_and_each_calls_paths(tmp_path):
+    repo = _carry_repo(tmp_path)
     for folder in ("s1", "s2", "s3"):
         (repo / ".device" / folder).mkdir(parents=True)
     mib = 1024 * 1024
@@ -132,11 +138,7 @@ def test_the_carry_check_counts_the_tree_on_disk_and_each_calls_paths(tmp_path):
 
 
 def test_the_carry_check_counts_each_files_packing_overhead(tmp_path):
-    repo = tmp_path / "carry"
-    (repo / "scripts").mkdir(parents=True)
-    shutil.copy(ROOT / "scripts" / "device_carry.sh", repo / "scripts" / "device_carry.sh")
-    subprocess.run(["git", "init", "-q", str(repo)], check=True)
-    (repo / ".gitignore").write_text(".device/\n")
+    repo = _carry_repo(tmp_path)
     (repo / ".device" / "run").mkdir(parents=True)
     with open(repo / ".device" / "run" / "part", "wb") as f:
         f.truncate(63 * 1024 * 1024)

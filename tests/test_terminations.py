@@ -76,3 +76,48 @@ def test_window_restarts_after_a_reset():
 def test_bad_sampling_is_an_error():
     with pytest.raises(ValueError, match="sample_s"):
         stalled(_fake_env(1, [False]), duration_s=1.0, sample_s=2.0)
+
+
+# ---------------------------------------------------------------- the penalty on chosen endings
+def test_termination_penalty_reads_this_steps_flags():
+    from robot_rl.envs.mdp.rewards import termination_penalty
+
+    values = {"stalled": torch.zeros(3, dtype=torch.bool), "torso_contact": torch.zeros(3, dtype=torch.bool),
+              "course_completed": torch.zeros(3, dtype=torch.bool)}
+    env = SimpleNamespace(termination_manager=SimpleNamespace(values=values))
+    term = termination_penalty(env, terms=["stalled", "torso_contact"])
+    assert term(env).tolist() == [0.0, 0.0, 0.0]
+    values["stalled"][0] = True  # the manager refreshes its buffers in place every step
+    values["torso_contact"][2] = True
+    values["course_completed"][1] = True  # not named: no penalty
+    assert term(env).tolist() == [1.0, 0.0, 1.0]
+    assert values["stalled"].tolist() == [True, False, False]  # the flags themselves untouched
+    with pytest.raises(ValueError, match=r"no termination term \['stuck'\]"):
+        termination_penalty(env, terms=["stuck"])
+    with pytest.raises(ValueError, match="at least one"):
+        termination_penalty(env, terms=[])
+
+
+def test_the_stall_penalty_config_costs_a_stalled_world_its_weight_times_dt():
+    from pathlib import Path
+
+    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
+    from robot_rl.training.train import resolve_train_cfg
+
+    configs = Path(__file__).resolve().parents[1] / "configs"
+    cfg = resolve_train_cfg([str(configs / "finetune.yaml"), str(configs / "finetune_stall_penalty.yaml")],
+                            ["env.num_envs=2", "device=cpu"])
+    assert cfg.env.terrain.type_proportions == (0.1, 0.2, 0.35, 0.35, 0.0)
+    env = ManagerBasedRLEnv(cfg.env, device="cpu")
+    try:
+        rm, tm = env.reward_manager, env.termination_manager
+        assert "stall_penalty" in [t.name for t, _ in rm.terms]
+        for v in tm.values.values():
+            v.zero_()
+        base = rm.compute(env.step_dt).clone()
+        tm.values["stalled"][1] = True
+        diff = rm.compute(env.step_dt) - base
+        assert diff[0].item() == 0.0
+        assert diff[1].item() == pytest.approx(-3000.0 * env.step_dt)
+    finally:
+        env.close()

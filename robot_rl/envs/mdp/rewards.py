@@ -145,3 +145,31 @@ def undesired_contacts(env) -> torch.Tensor:
     return env.robot.contact_flags()[:, 2:].float().sum(dim=-1)
 
 
+
+
+@register_term("reward")
+class termination_penalty:
+    """1 on the step where one of the named termination terms ends the episode, else 0 [num_envs].
+
+    Not one of PLANC's terms: PLANC's rewards are positive per step and it has no termination
+    penalty, so a world that stands still until ``stalled`` ends its episode keeps the reward of
+    those seconds (the shipped student does this above deep stair risers, docs/training.md). Give
+    it a negative weight; like every term it is multiplied by the control step, so a weight of
+    ``-W`` costs ``W * step_dt`` once per ending. Termination terms are computed before rewards in
+    a step, so this reads the current step's.
+    """
+
+    def __init__(self, env, terms: tuple[str, ...] | list[str] = ("stalled",)):
+        names = env.termination_manager.values
+        if not terms:
+            raise ValueError("termination_penalty: name at least one termination term in 'terms'")
+        unknown = [t for t in terms if t not in names]
+        if unknown:
+            raise ValueError(f"termination_penalty: no termination term {unknown}; the env has {sorted(names)}")
+        self._flags = [names[t] for t in terms]  # live buffers, refreshed in place every step
+
+    def __call__(self, env) -> torch.Tensor:
+        hit = self._flags[0].clone()
+        for flag in self._flags[1:]:
+            hit |= flag
+        return hit.float()
