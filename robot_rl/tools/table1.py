@@ -1,0 +1,169 @@
+"""``robot-rl table1``: the paper's Table I from evaluations made at different times.
+
+    robot-rl table1 baseline=eval_b/results.json no_momentum=... fixed_T=... proposed=eval_p/results.json \
+        --out docs/table1.md
+
+Each ``column=results.json`` is a ``robot-rl evaluate`` output (any of its columns: ``column=path:label``
+picks one; by default the file's only or first one). The columns go in the paper's order (end-to-end
+baseline, fixed ``u_des = 0`` = ``no_momentum``, fixed ``T = 0.4`` = ``fixed_T``, proposed), each cell
+with the paper's figure beside it; a column not given reads "not trained". Under the table, one line
+per column says what trained it (per stage: iterations, cards, commits, dates, from the pipeline
+manifest the evaluation recorded, or the checkpoint's iteration for a plain run) and what evaluated it
+(worlds per case, card, commit), and how its PPO iterations compare with the proposed column's: the
+issue's "where a column got less training, say how much".
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+from robot_rl.config import ConfigError
+
+COLUMNS = ("baseline", "no_momentum", "fixed_T", "proposed")
+"""Table I's columns in the paper's order."""
+COLUMN_TITLES = {"baseline": "end-to-end baseline", "no_momentum": "fixed u_des = 0",
+                 "fixed_T": "fixed T = 0.4", "proposed": "proposed"}
+ROWS = ("Flat (mid)", "Flat (high)", "Height-varying (mid)", "Height-varying (high)")
+"""Table I's rows, as ``robot-rl evaluate`` names them."""
+PAPER = {  # PLANC Table I (numbers page): success rate over 4096 envs
+    "baseline": (0.929, 0.558, 0.0, 0.0),
+    "no_momentum": (1.0, 0.999, 0.992, 0.941),
+    "fixed_T": (1.0, 1.0, 0.999, 0.879),
+    "proposed": (1.0, 1.0, 1.0, 0.972),
+}
+PPO_STAGES = ("teacher", "finetune")
+"""Pipeline stages trained by PPO (the distillation is behaviour cloning)."""
+
+
+@dataclass
+class Column:
+    """One evaluated column: its success rates and where they came from."""
+
+    name: str
+    """One of ``COLUMNS``."""
+    rates: dict[str, float]
+    """Table I row -> success rate."""
+    num_envs: dict[str, int]
+    """Table I row -> worlds evaluated."""
+    source: str
+    """The results.json it was read from (and the label in it)."""
+    trained: list[str] = field(default_factory=list)
+    """One phrase per training stage (or the checkpoint for a plain run)."""
+    ppo_iterations: int | None = None
+    """PPO iterations behind the policy (teacher + finetune for a pipeline), when known."""
+    evaluated_on: str = ""
+    """Card and commit of the evaluation."""
+
+
+def _stage_phrase(stage: str, entry: dict) -> str:
+    sessions = entry.get("sessions") or []
+    cards = sorted({s.get("device", "?") for s in sessions})
+    commits = list(dict.fromkeys(s.get("commit", "?") for s in sessions))
+    dates = sorted({str(s.get("started", ""))[:10] for s in sessions if s.get("started")})
+    wall = sum(float(s.get("wall_s", 0.0)) for s in sessions)
+    return (f"{stage} {entry.get('iterations', '?')} iterations ({', '.join(cards) or '?'}; "
+            f"{', '.join(commits) or '?'}; {', '.join(dates) or '?'}; {wall:.0f} s)")
+
+
+def read_column(name: str, spec: str) -> Column:
+    """A column from ``results.json`` or ``results.json:label``."""
+    if name not in COLUMNS:
+        raise ConfigError(f"unknown column '{name}'; Table I's columns are {', '.join(COLUMNS)}")
+    path, _, label = spec.partition(":") if not Path(spec).is_file() else (spec, "", "")
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{name}={spec}: no such results.json (robot-rl evaluate --out <dir> writes one)")
+    data = json.loads(p.read_text())
+    labels = data.get("columns") or []
+    if not labels:
+        raise ConfigError(f"{p}: no columns; is it a robot-rl evaluate results.json?")
+    label = label or labels[0]
+    if label not in labels:
+        raise ConfigError(f"{p}: no column '{label}'; it has {labels}")
+    rates = {row: float(v) for row, v in data["success_rate"][label].items() if row in ROWS}
+    missing = [row for row in ROWS if row not in rates]
+    if missing:
+        raise ConfigError(f"{p} ({label}) lacks Table I rows {missing}: evaluate with --terrains flat height "
+                          "--difficulties mid=0.5 high=1.0")
+    envs = {d["row"]: int(d["num_envs"]) for d in data.get("details", []) if d.get("label") == label}
+    settings = data.get("settings", {})
+    col = Column(name=name, rates=rates, num_envs=envs, source=f"{p}:{label}")
+    prov = (settings.get("provenance") or {}).get(label) or {}
+    stages = prov.get("pipeline_stages")
+    if stages:
+        col.trained = [_stage_phrase(s, stages[s]) for s in ("teacher", "distill", "finetune") if s in stages]
+        col.ppo_iterations = sum(int(stages[s].get("iterations", 0)) for s in PPO_STAGES if s in stages)
+    elif prov:
+        col.trained = [f"checkpoint {prov.get('checkpoint', '?')} at iteration {prov.get('iteration', '?')}"]
+        it = prov.get("iteration")
+        col.ppo_iterations = int(it) + 1 if isinstance(it, int) and it >= 0 else None
+    on = settings.get("evaluated_on") or {}
+    col.evaluated_on = f"{on.get('device', settings.get('device', '?'))}, commit {on.get('commit', '?')}"
+    return col
+
+
+def format_table(columns: dict[str, Column], ppo_iterations: dict[str, int] | None = None) -> str:
+    """Markdown: the four rows, each column's rate with the paper's in brackets, then provenance.
+
+    ``ppo_iterations`` overrides a column's PPO iterations (e.g. a baseline trained in two plain runs
+    whose first stage the evaluation does not know about)."""
+    ppo = {n: c.ppo_iterations for n, c in columns.items()}
+    ppo.update(ppo_iterations or {})
+    head = ["terrain"] + [COLUMN_TITLES[c] for c in COLUMNS]
+    lines = ["| " + " | ".join(head) + " |", "| --- |" + " ---: |" * len(COLUMNS)]
+    for i, row in enumerate(ROWS):
+        cells = [row]
+        for c in COLUMNS:
+            paper = f"({PAPER[c][i]:g})"
+            cells.append(f"{columns[c].rates[row]:.3f} {paper}" if c in columns else f"not trained {paper}")
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "robot_rl's success rate over the worlds below, each run until its first termination, no pushes, "
+              "no observation noise, fixed difficulty (mid d = 0.5, high d = 1.0); the paper's in brackets."]
+    ref = ppo.get("proposed")
+    for c in COLUMNS:
+        if c not in columns:
+            continue
+        col = columns[c]
+        envs = sorted(set(col.num_envs.values()))
+        budget = ""
+        if ref and ppo.get(c) and c != "proposed":
+            budget = f" PPO iterations: {ppo[c]}, {ppo[c] / ref:.0%} of the proposed column's {ref}."
+        lines.append(f"- **{COLUMN_TITLES[c]}**: {'; '.join(col.trained) or 'training not recorded'}. Evaluated over "
+                     f"{'/'.join(map(str, envs)) or '?'} worlds per case on {col.evaluated_on} "
+                     f"(`{col.source}`).{budget}")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="robot-rl table1", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("columns", nargs="+", metavar="COLUMN=RESULTS_JSON[:LABEL]",
+                   help=f"columns: {', '.join(COLUMNS)}")
+    p.add_argument("--ppo-iterations", nargs="*", default=[], metavar="COLUMN=N",
+                   help="a column's PPO iterations when its evaluation does not record them all")
+    p.add_argument("--out", default=None, help="markdown file to write (default: print only)")
+    a = p.parse_args(argv)
+    columns: dict[str, Column] = {}
+    for item in a.columns:
+        name, sep, spec = item.partition("=")
+        if not sep:
+            p.error(f"'{item}': give COLUMN=RESULTS_JSON")
+        if name in columns:
+            p.error(f"column '{name}' given twice")
+        columns[name] = read_column(name, spec)
+    overrides = {}
+    for item in a.ppo_iterations:
+        name, sep, n = item.partition("=")
+        if not sep or not n.isdigit():
+            p.error(f"--ppo-iterations '{item}': give COLUMN=N")
+        overrides[name] = int(n)
+    text = format_table(columns, overrides)
+    print(text, end="")
+    if a.out:
+        Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.out).write_text(text)
+    return 0

@@ -1,0 +1,73 @@
+"""robot-rl table1: hand-made evaluate outputs assembled into the paper's Table I."""
+
+import json
+
+import pytest
+
+from robot_rl.config import ConfigError
+from robot_rl.tools.table1 import ROWS, main, read_column
+
+RATES = {"Flat (mid)": 1.0, "Flat (high)": 0.75, "Height-varying (mid)": 0.5, "Height-varying (high)": 0.25,
+         "Stairs up (mid)": 0.1}
+
+
+def _results(path, label, rates, provenance, num_envs=64):
+    path.write_text(json.dumps({
+        "rows": list(rates), "columns": [label], "success_rate": {label: rates},
+        "details": [{"label": label, "row": r, "num_envs": num_envs} for r in rates],
+        "settings": {"evaluated_on": {"device": "Card X", "commit": "abc1234"}, "provenance": {label: provenance}},
+    }))
+    return path
+
+
+def _pipeline(teacher_it, finetune_it):
+    session = {"device": "Card X", "commit": "c0ffee0", "started": "2026-12-13 10:00:00", "wall_s": 100.0}
+    return {"checkpoint": "x/model_9.pt", "iteration": 9, "pipeline_stages": {
+        "teacher": {"iterations": teacher_it, "sessions": [session]},
+        "distill": {"iterations": 50, "sessions": [session]},
+        "finetune": {"iterations": finetune_it, "sessions": [session, dict(session, device="Card Y")]}}}
+
+
+def test_columns_in_the_papers_order_with_its_figures_and_the_training_each_got(tmp_path, capsys):
+    proposed = _results(tmp_path / "p.json", "proposed", RATES, _pipeline(1000, 3000))
+    ablation = _results(tmp_path / "t.json", "fixed_T", {r: 1.0 for r in ROWS}, _pipeline(1000, 1000))
+    out = tmp_path / "table1.md"
+    assert main([f"proposed={proposed}", f"fixed_T={ablation}", "--out", str(out)]) == 0
+    text = out.read_text()
+    assert text == capsys.readouterr().out
+    lines = text.splitlines()
+    assert lines[0] == "| terrain | end-to-end baseline | fixed u_des = 0 | fixed T = 0.4 | proposed |"
+    assert lines[2] == "| Flat (mid) | not trained (0.929) | not trained (1) | 1.000 (1) | 1.000 (1) |"
+    assert lines[5] == "| Height-varying (high) | not trained (0) | not trained (0.941) | 1.000 (0.879) | 0.250 (0.972) |"
+    assert "Stairs" not in text  # only Table I's rows
+    fixed_t = next(ln for ln in lines if ln.startswith("- **fixed T = 0.4**"))
+    # teacher + finetune are the PPO iterations: 2000 against the proposed column's 4000
+    assert "PPO iterations: 2000, 50% of the proposed column's 4000" in fixed_t
+    assert "finetune 1000 iterations (Card X, Card Y; c0ffee0; 2026-12-13; 200 s)" in fixed_t
+    assert "64 worlds per case on Card X, commit abc1234" in fixed_t
+
+
+def test_a_plain_run_and_an_iteration_override(tmp_path, capsys):
+    proposed = _results(tmp_path / "p.json", "proposed", RATES, _pipeline(1000, 3000))
+    plain = {"checkpoint": "runs/baseline_stones/model_1999.pt", "iteration": 1999, "pipeline_stages": None}
+    baseline = _results(tmp_path / "b.json", "stones", {r: 0.5 for r in ROWS}, plain)
+    main([f"proposed={proposed}", f"baseline={baseline}:stones"])
+    assert "PPO iterations: 2000, 50%" in capsys.readouterr().out
+    # its flat-ground stage is not in the evaluation's record: say it
+    main([f"proposed={proposed}", f"baseline={baseline}", "--ppo-iterations", "baseline=4000"])
+    assert "PPO iterations: 4000, 100% of the proposed column's 4000" in capsys.readouterr().out
+
+
+def test_bad_inputs_say_what_to_do(tmp_path):
+    partial = _results(tmp_path / "x.json", "proposed", {"Flat (mid)": 1.0}, {})
+    with pytest.raises(ConfigError, match="lacks Table I rows"):
+        read_column("proposed", str(partial))
+    full = _results(tmp_path / "y.json", "proposed", RATES, {})
+    with pytest.raises(ConfigError, match="unknown column 'fixed_u'"):
+        read_column("fixed_u", str(full))
+    with pytest.raises(ConfigError, match="no column 'other'"):
+        read_column("proposed", f"{full}:other")
+    with pytest.raises(FileNotFoundError, match="robot-rl evaluate --out"):
+        read_column("proposed", str(tmp_path / "missing.json"))
+    with pytest.raises(SystemExit):
+        main([f"proposed={full}", f"proposed={full}"])
