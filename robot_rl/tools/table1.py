@@ -158,8 +158,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     overrides = {}
     for item in a.ppo_iterations:
         name, sep, n = item.partition("=")
-        if not sep or not n.isdigit():
-            p.error(f"--ppo-iterations '{item}': give COLUMN=N")
+        if not sep or not n.isdigit() or name not in COLUMNS:
+            p.error(f"--ppo-iterations '{item}': give COLUMN=N with COLUMN one of {', '.join(COLUMNS)}")
         overrides[name] = int(n)
     text = format_table(columns, overrides)
     print(text, end="")

@@ -145,8 +145,6 @@ def undesired_contacts(env) -> torch.Tensor:
     return env.robot.contact_flags()[:, 2:].float().sum(dim=-1)
 
 
-
-
 @register_term("reward")
 class termination_penalty:
     """1 on the step where one of the named termination terms ends the episode, else 0 [num_envs].
