@@ -531,11 +531,11 @@ def test_atomic_torch_save_gives_the_file_the_umask_mode(tmp_path):
 
     from robot_rl.training.checkpoints import atomic_torch_save
 
-    old = os.umask(0o022)
+    old = os.umask(0o027)
     try:
         path = atomic_torch_save({"iter": 1}, tmp_path / "model_1.pt")
     finally:
         os.umask(old)
-    assert stat.S_IMODE(path.stat().st_mode) == 0o644  # not mkstemp's 0600
+    assert stat.S_IMODE(path.stat().st_mode) == 0o640  # the umask's, not mkstemp's 0600
     assert torch.load(path)["iter"] == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model_1.pt"]
