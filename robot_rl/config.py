@@ -58,6 +58,8 @@ from typing import Any, Literal, TypeVar, Union, get_args, get_origin
 
 import yaml
 
+from robot_rl.utils.files import mode_for
+
 __all__ = [
     "ConfigError",
     "apply_overrides",
@@ -576,12 +578,6 @@ def to_dict(obj: Any, path: str = "") -> Any:
     )
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 def save_yaml(obj: Any, path: str | os.PathLike) -> Path:
     """Write ``to_dict(obj)`` as YAML, atomically: a temp file in the same folder is written,
     fsynced and ``os.replace``d over ``path`` (readers never see a partial file; the temp file
@@ -590,10 +586,7 @@ def save_yaml(obj: Any, path: str | os.PathLike) -> Path:
     data = to_dict(obj)
     text = yaml.dump(data, Dumper=_Dumper, sort_keys=False, default_flow_style=False, allow_unicode=True)
     path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        mode = path.stat().st_mode & 0o777
-    except FileNotFoundError:
-        mode = 0o666 & ~_umask()
+    mode = mode_for(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:

@@ -539,3 +539,26 @@ def test_atomic_torch_save_gives_the_file_the_umask_mode(tmp_path):
     assert stat.S_IMODE(path.stat().st_mode) == 0o640  # the umask's, not mkstemp's 0600
     assert torch.load(path)["iter"] == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model_1.pt"]
+
+
+def test_an_atomic_overwrite_keeps_the_old_files_mode(tmp_path):
+    import os
+    import stat
+
+    from robot_rl.training.checkpoints import atomic_torch_save
+    from robot_rl.utils.files import current_umask
+
+    old = os.umask(0o077)
+    try:
+        assert current_umask() == 0o077  # read back without changing it
+    finally:
+        os.umask(old)
+    target = tmp_path / "model_2.pt"
+    atomic_torch_save({"iter": 1}, target)
+    os.chmod(target, 0o600)  # the owner made it private
+    atomic_torch_save({"iter": 2}, target)
+    assert stat.S_IMODE(target.stat().st_mode) == 0o600
+    save_yaml(TaskCfg(), tmp_path / "c.yaml")
+    os.chmod(tmp_path / "c.yaml", 0o640)
+    save_yaml(TaskCfg(), tmp_path / "c.yaml")
+    assert stat.S_IMODE((tmp_path / "c.yaml").stat().st_mode) == 0o640

@@ -9,19 +9,9 @@ from pathlib import Path
 
 import torch
 
+from robot_rl.utils.files import mode_for
+
 _MODEL_RE = re.compile(r"model_(\d+)\.pt$")
-
-
-def _umask() -> int:
-    """The process's file-creation mask, read without changing it (``os.umask`` can only be read by
-    setting it, which would briefly apply to files other threads create); 0o022 if unknown."""
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("Umask:"):
-                return int(line.split()[1], 8)
-    except (OSError, ValueError, IndexError):
-        pass
-    return 0o022
 
 
 def atomic_torch_save(obj, path: str | os.PathLike) -> Path:
@@ -31,13 +21,14 @@ def atomic_torch_save(obj, path: str | os.PathLike) -> Path:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    mode = mode_for(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
             torch.save(obj, f)
             f.flush()
             os.fsync(f.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would hide checkpoints from other users
+        os.chmod(tmp, mode)  # mkstemp's 0600 would hide checkpoints from other users
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
