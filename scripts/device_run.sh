@@ -99,6 +99,15 @@ unpack_parts() {  # unpack_parts <parts folder> <destination>: rejoin returned p
   cat "$1"/pipeline.tar.part.* | tar -x $z -f - -C "$2"
 }
 
+table1_eval() {  # table1_eval <label>=<checkpoint or run> <destination>: the Table I evaluation
+  # (EVAL_ENVS worlds per case, EVAL_TERRAINS, EVAL_DIFFICULTIES, EVAL_MAX_TIME_S) until 40 s before
+  # the deadline, its tables copied to <destination>, which travels inside the returned parts
+  timeout $(( $(left) - 40 )) python -m robot_rl evaluate "$1" --num-envs $EVAL_ENVS \
+    --max-time-s ${EVAL_MAX_TIME_S:-60} --terrains ${EVAL_TERRAINS:-flat height up_stairs down_stairs} \
+    ${EVAL_DIFFICULTIES:+--difficulties $EVAL_DIFFICULTIES} --out $W/eval > $W/eval.log 2>&1 || tail -n 5 $W/eval.log
+  [ -d $W/eval ] && cp -r $W/eval "$2"
+}
+
 unpack_run() {  # unpack_run <parts folder> <run name>: the returned parts of a train call into $W/runs; prints its run folder
   unpack_parts "$1" "$W/runs" && ls -d "$W/runs/$2"/*/*/ | head -n 1
 }
@@ -127,10 +136,7 @@ if [ "$PHASE" = train ]; then
     agent.save_interval=50 ${EXTRA_OVERRIDES:-} > $W/train.log 2>&1 || rc=$?
   run_folder=$(ls -d "$folder"/*/*/ | head -n 1)
   if [ "$eval_s" -gt 0 ] && [ "$rc" = 0 ] && [ -n "$run_folder" ] && [ "$(left)" -gt 90 ]; then
-    timeout $(( $(left) - 40 )) python -m robot_rl evaluate "$name=${run_folder%/}" --num-envs $EVAL_ENVS \
-      --max-time-s ${EVAL_MAX_TIME_S:-60} --terrains ${EVAL_TERRAINS:-flat height up_stairs down_stairs} \
-      ${EVAL_DIFFICULTIES:+--difficulties $EVAL_DIFFICULTIES} --out $W/eval > $W/eval.log 2>&1 || tail -n 5 $W/eval.log
-    [ -d $W/eval ] && cp -r $W/eval "${run_folder}eval"  # travels inside the run's parts
+    table1_eval "$name=${run_folder%/}" "${run_folder}eval"
   fi
 elif [ "$PHASE" = start ]; then
   if [ -z "${SKIP_BENCH:-}" ]; then
@@ -249,10 +255,7 @@ PY
   last=$(python -c "import json,sys; m=json.load(open('$folder/pipeline.json'))['stages']; \
 print(next((m[s]['final_checkpoint'] for s in ('finetune','distill') if m.get(s,{}).get('status')=='done'), ''))")
   if [ -n "$last" ] && [ "$(left)" -gt 90 ]; then
-    timeout $(( $(left) - 40 )) python -m robot_rl evaluate "$VARIANT=$last" --num-envs $EVAL_ENVS --max-time-s ${EVAL_MAX_TIME_S:-60} \
-      --terrains ${EVAL_TERRAINS:-flat height up_stairs down_stairs} ${EVAL_DIFFICULTIES:+--difficulties $EVAL_DIFFICULTIES} \
-      --out $W/eval > $W/eval.log 2>&1 || tail -n 5 $W/eval.log
-    cp -r $W/eval "$folder/eval"  # travels inside the pipeline parts (8 files at most come back)
+    table1_eval "$VARIANT=$last" "$folder/eval"  # inside the pipeline parts (8 files at most come back)
   fi
 fi
 pack "$folder"
