@@ -16,15 +16,21 @@ COLUMNS = ("variant", "num_envs", "physics_step_ms", "physics_in_rollout_ms", "e
            "max_contacts_per_world", "max_penetration_mm", "overflow_resets")
 
 
+def read_json(path: str) -> dict:
+    with open(path) as f:
+        return json.load(f)
+
+
 def merge(label: str, new_path: str, session_path: str) -> tuple[float, str]:
     """Append the new rows (labelled ``label`` plus their learner overrides); the fastest at 4096."""
-    rows = json.load(open(session_path))["results"] if os.path.exists(session_path) else []
-    new = json.load(open(new_path))
+    rows = read_json(session_path)["results"] if os.path.exists(session_path) else []
+    new = read_json(new_path)
     for r in new["results"]:
         r["variant"] = " ".join(x for x in (label, r.get("agent_variant", "")) if x)
     rows += new["results"]
     tmp = session_path + ".tmp"
-    json.dump({"meta": new["meta"], "results": rows}, open(tmp, "w"), indent=2)
+    with open(tmp, "w") as f:  # closed (flushed) before the rename makes it the session file
+        json.dump({"meta": new["meta"], "results": rows}, f, indent=2)
     os.replace(tmp, session_path)
     at_4096 = [r for r in new["results"] if r["num_envs"] == 4096 and "error" not in r]
     if not at_4096:
@@ -34,7 +40,7 @@ def merge(label: str, new_path: str, session_path: str) -> tuple[float, str]:
 
 
 def table(session_path: str) -> str:
-    rows = json.load(open(session_path))["results"]
+    rows = read_json(session_path)["results"]
     out = [" | ".join(COLUMNS)]
     for r in rows:
         out.append(" | ".join(f"{r.get(c):.3g}" if isinstance(r.get(c), float) else str(r.get(c)) for c in COLUMNS))
