@@ -105,7 +105,9 @@ table1_eval() {  # table1_eval <label>=<checkpoint or run> <destination>: the Ta
   timeout $(( $(left) - 40 )) python -m robot_rl evaluate "$1" --num-envs $EVAL_ENVS \
     --max-time-s ${EVAL_MAX_TIME_S:-60} --terrains ${EVAL_TERRAINS:-flat height up_stairs down_stairs} \
     ${EVAL_DIFFICULTIES:+--difficulties $EVAL_DIFFICULTIES} --out $W/eval > $W/eval.log 2>&1 || tail -n 5 $W/eval.log
-  [ -d $W/eval ] && cp -r $W/eval "$2"
+  # a resumed run carries its previous call's tables in <destination>: replace them (cp -r into an
+  # existing folder would nest the new tables in <destination>/eval; the old ones stay in the old parts)
+  [ -d $W/eval ] && rm -rf "$2" && cp -r $W/eval "$2"
 }
 
 unpack_run() {  # unpack_run <parts folder> <run name>: the returned parts of a train call into $W/runs; prints its run folder

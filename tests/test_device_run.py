@@ -28,8 +28,12 @@ def _carry(tmp_path, name, parts):
 def _run(phase_args, work, out, run_dir=None, **extra_env):
     env = dict(os.environ, SKIP_BENCH="1", NUM_ENVS="2", EVAL_ENVS="2", DIAG_S="0.5", WORK_DIR=str(work), OUT=str(out),
                ROBOT_RL_DEVICE="cpu", **extra_env)
-    if run_dir is not None:
-        env["RUN_DIR"] = str(run_dir)
+    # without RUN_DIR the script resumes .device/run_<RUN_NAME> of the checkout, which holds the real
+    # device runs: a new run gets an empty folder instead
+    if run_dir is None:
+        run_dir = work.parent / f"no_parts_{work.name}"
+        run_dir.mkdir(parents=True, exist_ok=True)
+    env["RUN_DIR"] = str(run_dir)
     out.mkdir(parents=True, exist_ok=True)
     return subprocess.run(["bash", "scripts/device_run.sh", *phase_args], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=900)
@@ -141,3 +145,15 @@ def test_train_phase_runs_resumes_and_starts_a_run_from_another(tmp_path):
         results = json.load(tar.extractfile(table))
     assert table.startswith(run3 + "/eval/")
     assert results["columns"] == ["baseline_stones"] and results["rows"] == ["Flat (high)"]
+    # the stones run resumed and evaluated again: the new tables replace the carried ones
+    more = _run(["train", "120"], tmp_path / "w4", tmp_path / "out4", run_dir=_carry(tmp_path, "carry_stones", parts),
+                RUN_NAME="baseline_stones", EVAL_S="50", EVAL_TERRAINS="flat", EVAL_DIFFICULTIES="high=1.0",
+                EVAL_MAX_TIME_S="2")
+    assert more.returncode == 0, more.stdout[-2000:] + more.stderr[-2000:]
+    parts4 = sorted((tmp_path / "out4").glob("pipeline.tar.part.*"))
+    with tarfile.open(fileobj=io.BytesIO(b"".join(p.read_bytes() for p in parts4))) as tar:
+        tables = [n for n in tar.getnames() if n.endswith("/results.json")]
+        assert tables == [run3 + "/eval/results.json"], tables  # one table, not nested in eval/eval
+        again_results = json.load(tar.extractfile(tables[0]))
+    evaluated = again_results["settings"]["provenance"]["baseline_stones"]["iteration"]
+    assert evaluated > results["settings"]["provenance"]["baseline_stones"]["iteration"]

@@ -56,6 +56,12 @@ def test_a_plain_run_and_an_iteration_override(tmp_path, capsys):
     # its flat-ground stage is not in the evaluation's record: say it
     main([f"proposed={proposed}", f"baseline={baseline}", "--ppo-iterations", "baseline=4000"])
     assert "PPO iterations: 4000, 100% of the proposed column's 4000" in capsys.readouterr().out
+    # ... and a note says what trained that stage
+    main([f"proposed={proposed}", f"baseline={baseline}", "--note", "baseline=Started from flat run F."])
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("- **end-to-end baseline**"))
+    assert line.endswith("of the proposed column's 4000. Started from flat run F.")
+    with pytest.raises(SystemExit):  # a note for a column not in the table
+        main([f"proposed={proposed}", "--note", "baseline=x"])
 
 
 def test_bad_inputs_say_what_to_do(tmp_path):

@@ -106,11 +106,13 @@ def read_column(name: str, spec: str) -> Column:
     return col
 
 
-def format_table(columns: dict[str, Column], ppo_iterations: dict[str, int] | None = None) -> str:
+def format_table(columns: dict[str, Column], ppo_iterations: dict[str, int] | None = None,
+                 notes: dict[str, str] | None = None) -> str:
     """Markdown: the four rows, each column's rate with the paper's in brackets, then provenance.
 
     ``ppo_iterations`` overrides a column's PPO iterations (e.g. a baseline trained in two plain runs
-    whose first stage the evaluation does not know about)."""
+    whose first stage the evaluation does not know about); ``notes`` adds a sentence to a column's
+    provenance line (what trained it where the evaluation's record does not say)."""
     ppo = {n: c.ppo_iterations for n, c in columns.items()}
     ppo.update(ppo_iterations or {})
     head = ["terrain"] + [COLUMN_TITLES[c] for c in COLUMNS]
@@ -132,9 +134,10 @@ def format_table(columns: dict[str, Column], ppo_iterations: dict[str, int] | No
         budget = ""
         if ref and ppo.get(c) and c != "proposed":
             budget = f" PPO iterations: {ppo[c]}, {ppo[c] / ref:.0%} of the proposed column's {ref}."
+        note = f" {notes[c].strip()}" if notes and notes.get(c) else ""
         lines.append(f"- **{COLUMN_TITLES[c]}**: {'; '.join(col.trained) or 'training not recorded'}. Evaluated over "
                      f"{'/'.join(map(str, envs)) or '?'} worlds per case on {col.evaluated_on} "
-                     f"(`{col.source}`).{budget}")
+                     f"(`{col.source}`).{budget}{note}")
     return "\n".join(lines) + "\n"
 
 
@@ -145,6 +148,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help=f"columns: {', '.join(COLUMNS)}")
     p.add_argument("--ppo-iterations", nargs="*", default=[], metavar="COLUMN=N",
                    help="a column's PPO iterations when its evaluation does not record them all")
+    p.add_argument("--note", nargs="*", default=[], metavar="COLUMN=TEXT",
+                   help="a sentence added to a column's provenance line (e.g. the stage its run started from)")
     p.add_argument("--out", default=None, help="markdown file to write (default: print only)")
     a = p.parse_args(argv)
     columns: dict[str, Column] = {}
@@ -161,7 +166,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not sep or not n.isdigit() or name not in COLUMNS:
             p.error(f"--ppo-iterations '{item}': give COLUMN=N with COLUMN one of {', '.join(COLUMNS)}")
         overrides[name] = int(n)
-    text = format_table(columns, overrides)
+    notes = {}
+    for item in a.note:
+        name, sep, text = item.partition("=")
+        if not sep or not text.strip() or name not in columns:
+            p.error(f"--note '{item}': give COLUMN=TEXT for a column given ({', '.join(columns)})")
+        notes[name] = text
+    text = format_table(columns, overrides, notes)
     print(text, end="")
     if a.out:
         Path(a.out).parent.mkdir(parents=True, exist_ok=True)
