@@ -13,12 +13,15 @@ from robot_rl.envs.mdp.terminations import stalled
 DT = 0.02
 
 
-def _fake_env(n: int, standing: list[bool]):
+def _fake_env(n: int, standing: list[bool], cmd_x: list[float] | None = None):
+    command = torch.zeros(n, 3)
+    command[:, 0] = torch.tensor(cmd_x) if cmd_x is not None else 0.6  # the stones' forward command
+    command[torch.tensor(standing), 0] = 0.0  # the command manager zeroes a standing world's command
     return SimpleNamespace(
         num_envs=n, device=torch.device("cpu"), step_dt=DT,
         episode_length_buf=torch.zeros(n, dtype=torch.long),
         robot=SimpleNamespace(com_pos_w=torch.zeros(n, 3)),
-        command_manager=SimpleNamespace(standing=torch.tensor(standing)),
+        command_manager=SimpleNamespace(standing=torch.tensor(standing), command=command),
     )
 
 
@@ -56,6 +59,23 @@ def test_swaying_in_place_stalls_and_walking_does_not():
     assert first[3] is None  # standing envs are never stalled
 
 
+def test_the_speed_to_keep_follows_a_slow_command():
+    # commanded 0.05 m/s: tracking it (0.2 m per 4 s window, half the stones' 0.4 m) is not a stall,
+    # standing still is; half the command is the bar (0.1 m per window): 0.02 m/s fails it.
+    # Commanded 0.6 m/s the bar is min_speed (0.4 m per window), as on the stones.
+    # A world commanded backwards or to stay (v_x <= 0, not flagged standing) never stalls.
+    env = _fake_env(6, standing=[False] * 6, cmd_x=[0.05, 0.05, 0.05, 0.6, 0.0, -0.2])
+    term = stalled(env, min_speed=0.1, duration_s=4.0, sample_s=0.2)
+    speed = torch.tensor([0.05, 0.0, 0.02, 0.11, 0.0, -0.2])
+    first = _run(term, env, lambda t: speed * t, steps=400)
+    assert first == [None, 201, 201, None, None, None]
+    # the bar moves with the command as it is redrawn: the same 0.05 m/s world, now told 0.6 m/s
+    env.command_manager.command[0, 0] = 0.6
+    env.episode_length_buf.zero_()
+    first = _run(term, env, lambda t: speed * t, steps=400)
+    assert first[0] == 201
+
+
 def test_window_restarts_after_a_reset():
     env = _fake_env(2, standing=[False, False])
     term = stalled(env, duration_s=1.0, sample_s=0.2)
@@ -76,6 +96,8 @@ def test_window_restarts_after_a_reset():
 def test_bad_sampling_is_an_error():
     with pytest.raises(ValueError, match="sample_s"):
         stalled(_fake_env(1, [False]), duration_s=1.0, sample_s=2.0)
+    with pytest.raises(ValueError, match="slow_fraction"):
+        stalled(_fake_env(1, [False]), slow_fraction=0.0)
 
 
 # ---------------------------------------------------------------- the penalty on chosen endings

@@ -48,14 +48,25 @@ class stalled:
     learns to stand (seen on the GPU: 36 s episodes, 0 m travelled). The CoM x is sampled every
     ``sample_s`` into a ring of ``duration_s / sample_s + 1`` slots per env, so the window spans
     ``[duration_s, duration_s + sample_s)``. Fixed shapes, no host sync.
+
+    The speed a world must keep is ``min(min_speed, slow_fraction * v_cmd_x)`` [m/s] for its commanded
+    forward speed ``v_cmd_x``: on the stones (0.6 m/s) that is ``min_speed``, and a velocity task that
+    commands 0.05 m/s does not end the episodes of worlds that track it (they would learn to walk
+    faster than told); a world commanded to stand or to go nowhere forward (``v_cmd_x <= 0``) never
+    stalls.
     """
 
-    def __init__(self, env, min_speed: float = 0.1, duration_s: float = 4.0, sample_s: float = 0.2):
+    def __init__(self, env, min_speed: float = 0.1, duration_s: float = 4.0, sample_s: float = 0.2,
+                 slow_fraction: float = 0.5):
         if not 0 < sample_s <= duration_s:
             raise ValueError(f"stalled: need 0 < sample_s <= duration_s, got sample_s={sample_s}, "
                              f"duration_s={duration_s}")
+        if not 0 < slow_fraction <= 1:
+            raise ValueError(f"stalled: need 0 < slow_fraction <= 1, got {slow_fraction}")
         self.env = env
-        self.min_progress = min_speed * duration_s
+        self.min_speed = min_speed
+        self.duration_s = duration_s
+        self.slow_fraction = slow_fraction
         self.every = max(1, round(sample_s / env.step_dt))
         self.slots = round(duration_s / (self.every * env.step_dt)) + 1
         self.com_x_hist = torch.zeros(env.num_envs, self.slots, device=env.device)
@@ -70,7 +81,10 @@ class stalled:
         self.com_x_hist[self._arange, slot] = torch.where(k.remainder(self.every) == 0, x, current)
         oldest = self.com_x_hist[self._arange, (slot + 1).remainder(self.slots)]
         full = sample >= self.slots - 1
-        return full & (x - oldest < self.min_progress) & ~env.command_manager.standing
+        cmd_x = env.command_manager.command[:, 0]
+        min_progress = self.duration_s * torch.clamp(self.slow_fraction * cmd_x, max=self.min_speed)  # [num_envs] m
+        moving = (cmd_x > 0) & ~env.command_manager.standing
+        return full & (x - oldest < min_progress) & moving
 
     def reset(self, env_ids: torch.Tensor) -> None:
         """Nothing to clear: a world's ring is refilled from its reset on before it is read."""
