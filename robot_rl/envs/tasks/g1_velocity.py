@@ -105,7 +105,10 @@ def g1_flat_baseline_cfg() -> EnvCfg:
     cfg.terrain.flat_ground = True
     cfg.levels.mode = "fixed"
     cfg.commands.lin_vel_x = (0.0, 1.0)
-    cfg.commands.lin_vel_y = (-0.3, 0.3)
+    # no lateral command: the "flat ground" is a 0.75 m lane of contiguous boxes, and
+    # off_course_lateral ends an episode 0.375 m off its centre line, so a world tracking
+    # 0.3 m/s sideways ended within ~1.3 s (the first GPU run: 97 % of its endings at iteration 50)
+    cfg.commands.lin_vel_y = (0.0, 0.0)
     cfg.commands.ang_vel_z = (-0.0, 0.0)
     cfg.commands.resample_s = 10.0
     cfg.observations = {"policy": student_observations(), "critic": privileged_critic_observations()}
