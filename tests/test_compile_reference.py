@@ -8,11 +8,13 @@ from robot_rl.envs.tasks import task_cfg_factory
 
 
 @pytest.mark.slow
-def test_compiled_planner_update_matches_eager():
+@pytest.mark.parametrize("stance_index_rule", ["nearest", "advance"])
+def test_compiled_planner_update_matches_eager(stance_index_rule):
     outs = []
     for compiled in (False, True):
         cfg = task_cfg_factory("G1-Stones-Teacher")()
         cfg.num_envs = 4
+        cfg.reference.stance_index_rule = stance_index_rule
         cfg.compile_reference = compiled
         cfg.events = {}
         torch.manual_seed(0)

@@ -271,6 +271,48 @@ def test_stance_index_follows_where_the_foot_landed():
     assert float(pl.output.l_des[0]) == pytest.approx(0.35, abs=1e-5)  # bounded, not growing with time
 
 
+@pytest.mark.parametrize("rule,expected_step_to", [("nearest", [1, 1, 2, 2, 3, 3]), ("advance", [1, 2, 3, 3, 4, 4])])
+def test_stance_index_rules_on_step_through_step_to_and_in_place(rule, expected_step_to):
+    """Feet put by hand on chosen stones (spacing 0.35 m): env 0 steps in place, env 1 one stone per
+    step, env 2 brings the second foot onto the first one's stone (a step-to gait: stones 1, 1, 2, 2,
+    ...). "nearest" counts the stone under the foot; "advance" counts the step's target, at most one
+    past that stone, so the step-to gait is always asked for the stone after next (l_des 0.70 m)
+    and stepping in place keeps a bounded target under both rules."""
+    n, spacing = 3, 0.35
+    course = make_course(n, spacing=(spacing, spacing), max_dz=0.0)
+    pl = _planner(n, course, PlannerConfig(stance_index_rule=rule))
+    pm = PointMass.standing_at_spawn(n, torch.float32)
+    L, dt, ar = torch.zeros(n), 0.02, torch.arange(n)
+    t = torch.zeros(n)
+    pattern = [lambda c: 0, lambda c: c + 1, lambda c: c // 2 + 1]  # stone of the c-th landing (c from 0)
+    switches = [0] * n
+    indices: list[list[int]] = [[] for _ in range(n)]
+    l_des: list[list[float]] = [[] for _ in range(n)]
+    for _ in range(int(3.0 / dt)):
+        side = pl.stance_side.clone()
+        for j in range(n):  # the swing foot is (kinematically) on the stone of this env's next landing
+            pm.feet[j, 1 - side[j], 0] = course[j, pattern[j](switches[j]), 0]
+        out = pl.update(t, pm.com, pm.vel, L, pm.feet[ar, side], pm.feet[ar, 1 - side], pm.quat, pm.quat)
+        if t[0] > 0:
+            for j in torch.nonzero(out.foot_switch).flatten().tolist():
+                switches[j] += 1
+                indices[j].append(int(out.stance_index[j]))
+                l_des[j].append(float(out.l_des[j]))
+        t = t + dt
+    assert min(len(i) for i in indices) >= 6
+    assert set(indices[0]) == {0 if rule == "nearest" else 1}  # in place: bounded under both rules
+    assert indices[1][:6] == [1, 2, 3, 4, 5, 6]  # one stone per step: the rules agree
+    assert indices[2][:6] == expected_step_to
+    # l_des from the real stance foot: one stone ahead under "nearest", two once step-to under "advance"
+    assert l_des[2][2:6] == pytest.approx([spacing if rule == "nearest" else 2 * spacing] * 4, abs=1e-5)
+    assert max(l_des[0]) == pytest.approx(spacing if rule == "nearest" else 2 * spacing, abs=1e-5)
+
+
+def test_stance_index_rule_is_checked():
+    with pytest.raises(ValueError, match="stance_index_rule"):
+        PlannerConfig(stance_index_rule="furthest")
+
+
 def test_reset_subset_leaves_other_envs_untouched():
     n = 8
     course = make_course(n, seed=3)

@@ -26,7 +26,8 @@ A new step starts when ``t >= t_step_start + T_s`` (by time), or on the first up
 (then with ``T_s = T_init`` and no stance swap). At a switch (by time, not by detected contact) the
 stance index becomes the foothold nearest along x to where the new stance foot is: one more when
 the foot landed on its target, the same when it stepped short or in place, so ``l_des`` is always the
-distance from the real stance foot to the stone after it. At the start of a step, with ``p+`` (CoM x relative to
+distance from the real stance foot to the stone after it (``stance_index_rule = "advance"`` instead
+counts the step's target, at most one past the nearest). At the start of a step, with ``p+`` (CoM x relative to
 the new stance), ``L+`` (about it) and ``k = h_des / l_des``:
 
 * ``T_s = step_time(p+, L+, eps l_des, z~)`` with ``z~ = z0 - k p+``, clamped [t_min, t_max], NaN -> t_min.
@@ -132,8 +133,18 @@ class PlannerConfig:
     """Guard: slopes ``h / l`` are taken as 0 where the horizontal run ``l`` is below this [m]."""
     lip_height_bounds: tuple[float, float] = (0.36, 1.08)
     """Guard: slope-corrected / predicted LIP heights are clamped into this range [m]."""
+    stance_index_rule: str = "nearest"
+    """Which foothold a step's new stance foot counts as standing on. ``"nearest"``: the one nearest
+    (along x) to where it landed, so a short step re-aims the next step at the stone it missed.
+    ``"advance"``: the step's target (one more than before), as the paper's planner advances one
+    stone per step, but never more than one ahead of the nearest nor behind it: a robot that
+    brings its second foot onto the same stone (a step-to gait) is asked to skip a stone, while
+    the targets cannot run away from one that steps in place."""
 
     def __post_init__(self) -> None:
+        if self.stance_index_rule not in ("nearest", "advance"):
+            raise ValueError(f"PlannerConfig: stance_index_rule must be 'nearest' or 'advance', "
+                             f"got {self.stance_index_rule!r}")
         if not 0 < self.t_min <= self.t_max:
             raise ValueError(f"PlannerConfig: need 0 < t_min <= t_max, got t_min={self.t_min}, t_max={self.t_max}")
         if not 0 <= self.eps <= 1:
@@ -465,6 +476,9 @@ class SteppingPlanner:
         # the one after. Advancing by one per step regardless would let the targets run away from a
         # robot that steps short or in place (errors of metres, a saturated CLF reward, no gradient).
         landed = (self.footholds_w[..., 0] - st_pos[:, 0:1]).abs().argmin(dim=-1)
+        if cfg.stance_index_rule == "advance":
+            # the step's target, within [nearest, nearest + 1]: see PlannerConfig.stance_index_rule
+            landed = torch.minimum(torch.maximum(self.stance_index + 1, landed), torch.clamp(landed + 1, max=M - 1))
         torch.where(switch & ~standing, landed, self.stance_index, out=self.stance_index)
         i = self.stance_index
         i_prev = torch.clamp(i - 1, min=0)
