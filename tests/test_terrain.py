@@ -98,6 +98,21 @@ def test_stones_within_ranges(kind):
     assert torch.allclose(tops[:, -1], tops[:, -2], atol=TOL)
 
 
+def test_stones_shrink_with_difficulty_when_asked():
+    cfg = TerrainConfig(stone_length_hard=0.13)
+    table, levels = _table(TerrainType.HEIGHT_STONES, n_per_level=8, cfg=cfg)
+    _check_common(table)  # still in walking order, not overlapping, footholds on their boxes
+    d = table.difficulty[:, None]
+    stones = table.box_half_size[:, 1:cfg.num_stones + 1, 0] * 2
+    torch.testing.assert_close(stones, (0.3 - 0.17 * d).expand_as(stones))
+    assert stones.min() >= 0.13 - TOL and stones.max() <= 0.3 + TOL
+    # flat ground keeps d = 0, so full-length contiguous stones
+    flat, _ = _table(TerrainType.FLAT_GROUND, n_per_level=2, cfg=cfg)
+    assert torch.allclose(flat.box_half_size[:, 1:cfg.num_stones + 1, 0], torch.full((20, cfg.num_stones), 0.15))
+    with pytest.raises(ValueError, match="stone_length_hard"):
+        TerrainConfig(stone_length_hard=0.0)
+
+
 @pytest.mark.parametrize("kind", [TerrainType.UP_STAIRS, TerrainType.DOWN_STAIRS])
 def test_stairs_within_ranges_and_contiguous(kind):
     table, levels = _table(kind)

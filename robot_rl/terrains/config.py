@@ -51,7 +51,12 @@ class TerrainConfig:
     num_stones: int = 20
     """Stones (or stair treads) between the two platforms."""
     stone_length: float = 0.3
-    """Stone size along x [m]."""
+    """Stone size along x [m] (at every difficulty unless ``stone_length_hard`` is set)."""
+    stone_length_hard: float | None = None
+    """Stone size along x at d = 1 [m], linear in d from ``stone_length`` at d = 0; None keeps every
+    stone ``stone_length`` long (the numbers page). The paper's parameter list gives stone x
+    [0.13, 0.3]: on stones shorter than two feet a step-to gait (both feet on each stone) no longer
+    fits, which 0.3 m stones allow."""
     stone_width: float = 0.75
     """Stone size along y [m]; also the width of the stairs."""
     stone_thickness: float = 0.15
@@ -153,5 +158,8 @@ class TerrainConfig:
             raise ValueError(
                 f"spacing_min ({self.spacing_min}) below stone_length ({self.stone_length}) would overlap stones"
             )
+        if self.stone_length_hard is not None and not 0 < self.stone_length_hard <= self.spacing_min:
+            raise ValueError(f"stone_length_hard must be in (0, spacing_min = {self.spacing_min}] m, "
+                             f"got {self.stone_length_hard}")
         if self.num_stones < 1 or self.promote_after < 1:
             raise ValueError("num_stones and promote_after must be >= 1")

@@ -159,7 +159,10 @@ class CourseTable:
         dz = (2.0 * u_height - 1.0) * cfg.height_step_range * dc
         dz = torch.where((types == int(TerrainType.HEIGHT_STONES))[:, None], dz, 0.0)
         stone_top = torch.cumsum(dz, dim=1)  # relative to the start platform top
-        stone_len = torch.full_like(stone_x, cfg.stone_length)
+        if cfg.stone_length_hard is None:
+            stone_len = torch.full_like(stone_x, cfg.stone_length)
+        else:  # shorter stones at higher difficulty (the spacing is centre to centre: gaps grow)
+            stone_len = (cfg.stone_length + (cfg.stone_length_hard - cfg.stone_length) * dc).expand_as(stone_x)
         end_near_stones = stone_x[:, -1] + spacing[:, S] - cfg.spawn_offset
 
         # Stairs: contiguous treads, cumulative risers up or down.
