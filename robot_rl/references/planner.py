@@ -136,8 +136,8 @@ class PlannerConfig:
     stance_index_rule: str = "nearest"
     """Which foothold a step's new stance foot counts as standing on. ``"nearest"``: the one nearest
     (along x) to where it landed, so a short step re-aims the next step at the stone it missed.
-    ``"advance"``: the step's target (one more than before), as the paper's planner advances one
-    stone per step, but never more than one ahead of the nearest nor behind it: a robot that
+    ``"advance"``: the step's target (one more than before: one stone per step, as the paper plans
+    its steps), but never more than one ahead of the nearest nor behind it: a robot that
     brings its second foot onto the same stone (a step-to gait) is asked to skip a stone, while
     the targets cannot run away from one that steps in place."""
 
