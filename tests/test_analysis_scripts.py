@@ -1,0 +1,49 @@
+"""scripts/gait_stats.py and scripts/reward_by_step.py on the shipped policies (CPU, 2 worlds)."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDENT = ROOT / "policies" / "g1_stones_student_finetuned" / "model_5981.pt"
+BASELINE = ROOT / "policies" / "g1_stones_baseline" / "model_2469.pt"
+
+
+def _script(name):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_gait_stats_counts_steps_of_two_policies(tmp_path, capsys):
+    out = tmp_path / "gait.json"
+    assert _script("gait_stats").main([f"baseline={BASELINE}", f"student={STUDENT}", "--terrain", "flat",
+                                       "--difficulty", "0.0", "--num-envs", "2", "--seconds", "3",
+                                       "--min-steps", "2", "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    for label in ("baseline", "student"):
+        s = report["policies"][label]["summary"]
+        # 2 s after the settling second at 0.34-0.49 s per step: a few steps per world, of plausible size
+        assert s["worlds"] == 2 and 4 <= s["steps"] <= 16, s
+        assert 0.05 < s["step_length_m"] < 0.5 and 0.15 < s["step_time_s"] < 0.8, s
+        assert len(report["policies"][label]["worlds"]) == 2
+    assert "student" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        _script("gait_stats").main([f"x={tmp_path / 'missing.pt'}"])
+
+
+def test_reward_by_step_splits_the_planner_steps(capsys):
+    assert _script("reward_by_step").main([str(STUDENT), "--difficulty", "0.0", "--num-envs", "2",
+                                           "--seconds", "2.5", "--settle-s", "0.5"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    head = next(ln for ln in lines if ln.startswith("flat at d = 0.0"))
+    steps = int(head.split(": ")[1].split(" steps")[0])
+    assert 4 <= steps <= 20  # 2 s of 0.2-0.5 s steps in 2 worlds
+    clf = next(ln for ln in lines if ln.split()[:1] == ["clf"])
+    # the CLF term pays at most its weight (10) per second
+    assert all(0.0 <= float(v) <= 10.0 for v in clf.split()[1:] if v != "nan")
+    with pytest.raises(SystemExit):  # no planner, no steps to split by
+        _script("reward_by_step").main([str(BASELINE), "--num-envs", "1", "--seconds", "0.1"])
