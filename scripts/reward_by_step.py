@@ -1,7 +1,7 @@
 """Reward terms per second over the planner's steps, split into short and long steps.
 
     python scripts/reward_by_step.py policies/g1_stones_student_finetuned/model_5981.pt \
-        --terrain flat --difficulty 1.0 --num-envs 8 --seconds 12
+        --terrain flat --difficulty 1.0 --num-envs 8 --seconds 12 [env.reference.stance_index_rule=advance]
 
 Rolls the policy's mean action in the evaluation env (no noise, no pushes, fixed difficulty,
 0.6 m/s) and sums each reward term (weighted, as the reward manager pays it) over every planner
@@ -29,13 +29,15 @@ def main(argv=None) -> int:
     p.add_argument("--settle-s", type=float, default=1.0, help="steps ending before this are not counted [s]")
     p.add_argument("--short-m", type=float, default=0.2, help="feet closer than this along x end a short step [m]")
     p.add_argument("--device", default="cpu")
-    a = p.parse_args(argv)
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE",
+                   help="changes to the run's config, e.g. env.reference.stance_index_rule=advance")
+    a = p.parse_intermixed_args(argv)
 
     from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
     from robot_rl.envs.vecenv import RslRlVecEnv
     from robot_rl.tools.loading import evaluation_env_cfg, load_policy, parse_terrain
 
-    loaded = load_policy(a.checkpoint, a.device)
+    loaded = load_policy(a.checkpoint, a.device, overrides=a.overrides)
     cfg = evaluation_env_cfg(loaded.run_cfg.env, a.num_envs, parse_terrain(a.terrain), a.difficulty,
                              max_time_s=a.seconds + 1.0)
     cfg.compile_reference = False  # a short CPU run: compiling the planner costs more than it saves

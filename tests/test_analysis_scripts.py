@@ -36,8 +36,10 @@ def test_gait_stats_counts_steps_of_two_policies(tmp_path, capsys):
 
 
 def test_reward_by_step_splits_the_planner_steps(capsys):
+    # (a config override after the options: the planner rule the shipped student was not trained with)
     assert _script("reward_by_step").main([str(STUDENT), "--difficulty", "0.0", "--num-envs", "2",
-                                           "--seconds", "2.5", "--settle-s", "0.5"]) == 0
+                                           "--seconds", "2.5", "--settle-s", "0.5",
+                                           "env.reference.stance_index_rule=advance"]) == 0
     lines = capsys.readouterr().out.splitlines()
     head = next(ln for ln in lines if ln.startswith("flat at d = 0.0"))
     steps = int(head.split(": ")[1].split(" steps")[0])
