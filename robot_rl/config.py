@@ -48,7 +48,6 @@ import inspect
 import numbers
 import os
 import re
-import tempfile
 import textwrap
 import types
 import typing
@@ -58,7 +57,7 @@ from typing import Any, Literal, TypeVar, Union, get_args, get_origin
 
 import yaml
 
-from robot_rl.utils.files import mode_for
+from robot_rl.utils.files import atomic_write_text
 
 __all__ = [
     "ConfigError",
@@ -579,29 +578,11 @@ def to_dict(obj: Any, path: str = "") -> Any:
 
 
 def save_yaml(obj: Any, path: str | os.PathLike) -> Path:
-    """Write ``to_dict(obj)`` as YAML, atomically: a temp file in the same folder is written,
-    fsynced and ``os.replace``d over ``path`` (readers never see a partial file; the temp file
-    is removed on failure). Parent folders are created. Returns the path."""
-    path = Path(path)
-    data = to_dict(obj)
-    text = yaml.dump(data, Dumper=_Dumper, sort_keys=False, default_flow_style=False, allow_unicode=True)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    mode = mode_for(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+    """Write ``to_dict(obj)`` as YAML, atomically (``robot_rl.utils.files.atomic_write_text``: readers
+    never see a partial file; the temp file is removed on failure). Parent folders are created.
+    Returns the path."""
+    text = yaml.dump(to_dict(obj), Dumper=_Dumper, sort_keys=False, default_flow_style=False, allow_unicode=True)
+    return atomic_write_text(path, text)
 
 
 def load_yaml(path: str | os.PathLike) -> dict[str, Any]:

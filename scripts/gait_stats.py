@@ -70,6 +70,7 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
 
     from robot_rl.tools.gait import summarise, touchdowns, world_gaits
+    from robot_rl.utils.files import atomic_write_text
 
     specs = []
     for item in a.policies:
@@ -103,10 +104,7 @@ def main(argv=None) -> int:
     print(header)
     print("\n".join(rows))
     if a.json:
-        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(a.json).with_suffix(".tmp")
-        tmp.write_text(json.dumps(report, indent=1, default=float))
-        tmp.replace(a.json)
+        atomic_write_text(a.json, json.dumps(report, indent=1, default=float))
     return 0
 
 

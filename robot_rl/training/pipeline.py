@@ -29,6 +29,7 @@ from robot_rl.config import ConfigError
 from robot_rl.sim import resolve_device
 from robot_rl.training.checkpoints import atomic_torch_save, checkpoint_iteration, latest_checkpoint
 from robot_rl.training.train import TrainCfg, resolve_train_cfg, train
+from robot_rl.utils.files import atomic_write_text
 
 log = logging.getLogger(__name__)
 
@@ -95,9 +96,7 @@ class Manifest:
         return self.data["stages"].setdefault(name, {"status": "pending"})
 
     def save(self) -> None:
-        tmp = self.path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(self.data, indent=2))
-        os.replace(tmp, self.path)
+        atomic_write_text(self.path, json.dumps(self.data, indent=2))
 
 
 def finetune_init_checkpoint(distill_ckpt: Path, teacher_ckpt: Path, out: Path) -> Path:
