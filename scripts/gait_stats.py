@@ -24,15 +24,11 @@ import torch
 def rollout_contacts(checkpoint: str, terrain: str, difficulty: float, num_envs: int, seconds: float,
                      device: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Sole contacts ``[T, N, 2]``, midsole x ``[T, N, 2]`` [m], alive ``[T, N]`` and the control dt [s]."""
-    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
     from robot_rl.envs.vecenv import RslRlVecEnv
-    from robot_rl.tools.loading import evaluation_env_cfg, load_policy, parse_terrain
+    from robot_rl.tools.loading import diagnostic_env, load_policy
 
     loaded = load_policy(checkpoint, device)
-    cfg = evaluation_env_cfg(loaded.run_cfg.env, num_envs, parse_terrain(terrain), difficulty,
-                             max_time_s=seconds + 1.0)
-    cfg.compile_reference = False  # a short CPU run: compiling the planner costs more than it saves
-    env = ManagerBasedRLEnv(cfg, device=device)
+    env = diagnostic_env(loaded, num_envs, terrain, difficulty, seconds + 1.0, device)
     vec = RslRlVecEnv(env)
     steps = round(seconds / env.step_dt)
     contact = np.zeros((steps, num_envs, 2), dtype=bool)

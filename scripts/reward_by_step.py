@@ -33,15 +33,11 @@ def main(argv=None) -> int:
                    help="changes to the run's config, e.g. env.reference.stance_index_rule=advance")
     a = p.parse_intermixed_args(argv)
 
-    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
     from robot_rl.envs.vecenv import RslRlVecEnv
-    from robot_rl.tools.loading import evaluation_env_cfg, load_policy, parse_terrain
+    from robot_rl.tools.loading import diagnostic_env, load_policy
 
     loaded = load_policy(a.checkpoint, a.device, overrides=a.overrides)
-    cfg = evaluation_env_cfg(loaded.run_cfg.env, a.num_envs, parse_terrain(a.terrain), a.difficulty,
-                             max_time_s=a.seconds + 1.0)
-    cfg.compile_reference = False  # a short CPU run: compiling the planner costs more than it saves
-    env = ManagerBasedRLEnv(cfg, device=a.device)
+    env = diagnostic_env(loaded, a.num_envs, a.terrain, a.difficulty, a.seconds + 1.0, a.device)
     if env.reference is None:
         p.error(f"{loaded.run_cfg.task} has no planner: no steps to split by")
     vec, rm = RslRlVecEnv(env), env.reward_manager

@@ -33,19 +33,15 @@ def main(argv=None) -> int:
     p.add_argument("--device", default="cpu")
     a = p.parse_args(argv)
 
-    from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
     from robot_rl.envs.vecenv import RslRlVecEnv
     from robot_rl.references.outputs import OUTPUT_NAMES
-    from robot_rl.tools.loading import evaluation_env_cfg, load_policy, parse_terrain
+    from robot_rl.tools.loading import diagnostic_env, load_policy
 
     bad = [w for w in a.worlds if not 0 <= w < a.num_envs]
     if bad:
         p.error(f"--worlds {bad} outside 0..{a.num_envs - 1}")
     loaded = load_policy(a.checkpoint, a.device)
-    cfg = evaluation_env_cfg(loaded.run_cfg.env, a.num_envs, parse_terrain(a.terrain), a.difficulty,
-                             max_time_s=a.max_time_s)
-    cfg.compile_reference = False  # a short CPU run: compiling the planner costs more than it saves
-    env = ManagerBasedRLEnv(cfg, device=a.device)
+    env = diagnostic_env(loaded, a.num_envs, a.terrain, a.difficulty, a.max_time_s, a.device)
     if env.reference is None:
         p.error(f"{loaded.run_cfg.task} has no planner: nothing to trace")
     vec, ref = RslRlVecEnv(env), env.reference

@@ -168,6 +168,17 @@ def evaluation_env_cfg(
     return cfg
 
 
+def diagnostic_env(loaded: LoadedPolicy, num_envs: int, terrain: str, difficulty: float, max_time_s: float,
+                   device: str) -> ManagerBasedRLEnv:
+    """The evaluation env (``evaluation_env_cfg``) of a loaded policy on one course type for the
+    step-by-step analysis scripts (``scripts/step_trace.py``, ``gait_stats.py``, ``reward_by_step.py``),
+    with the planner left uncompiled: their runs are short, mostly on the CPU, where compiling it
+    costs more than it saves."""
+    cfg = evaluation_env_cfg(loaded.run_cfg.env, num_envs, parse_terrain(terrain), difficulty, max_time_s=max_time_s)
+    cfg.compile_reference = False
+    return ManagerBasedRLEnv(cfg, device=device)
+
+
 def default_num_envs(device: str) -> int:
     """The paper's 4096 worlds on a GPU, a handful on the CPU."""
     return GPU_EVAL_ENVS if str(device).startswith("cuda") else CPU_EVAL_ENVS
