@@ -49,7 +49,7 @@ def cmd_train(args: list[str]) -> int:
 
 
 def cmd_pipeline(args: list[str]) -> int:
-    """``robot-rl pipeline [variant=...] [root=...] [resume=<folder> [reopen=<stage>]] [<stage>.budget_s=<s>] [teacher.k=v] [distill.k=v] [finetune.k=v] [k=v]``."""
+    """``robot-rl pipeline [variant=...] [root=...] [resume=<folder> [reopen=<stage>]] [<stage>.budget_s=<s>] [<stage>.min_completion=<0..1>] [teacher.k=v] [distill.k=v] [finetune.k=v] [k=v]``."""
     from robot_rl.training.pipeline import STAGES, PipelineCfg, run_pipeline
 
     _, overrides = _split_args(args)
@@ -72,6 +72,19 @@ def cmd_pipeline(args: list[str]) -> int:
                 cfg.stage_budget_s[head] = float(value)
             except ValueError:
                 raise ConfigError(f"{key} must be a number of seconds, got '{value}'") from None
+        elif head in STAGES and rest == "min_completion":
+            try:
+                share = float(value)
+            except ValueError:
+                share = float("nan")
+            if not 0.0 <= share <= 1.0:
+                raise ConfigError(f"{key} is a share of episodes that finished their course, in [0, 1]; "
+                                  f"got '{value}'")
+            cfg.stage_min_completion[head] = share
+        elif key == "completion_window":
+            if not value.isdigit() or int(value) < 1:
+                raise ConfigError(f"completion_window is a number of iterations >= 1, got '{value}'")
+            cfg.completion_window = int(value)
         elif head in STAGES and rest:
             cfg.stage_overrides.setdefault(head, []).append(f"{rest}={value}")
         else:

@@ -5,6 +5,9 @@
 
 A tag that names a series exactly selects that series alone; otherwise it selects every series it is
 a substring of. With none given a default set is plotted. ``--csv-all`` writes every scalar to the CSV.
+``--label`` names the run and ``--also LABEL=RUN_DIR`` (repeatable) draws other runs' series of the
+same tags into the same panels, e.g. an ablation's teacher against the proposed one; the CSV then
+has a ``run`` column first.
 """
 
 from __future__ import annotations
@@ -14,24 +17,10 @@ import csv
 import sys
 from pathlib import Path
 
+from robot_rl.training.curves import load_scalars
+
 DEFAULT_TAGS = ("Train/mean_reward", "Train/mean_episode_length", "Episode_Reward/clf", "Episode/distance_m",
                 "Episode/success_rate", "Reference/V")
-
-
-def load_scalars(run_dir: str | Path) -> dict[str, list[tuple[int, float]]]:
-    """All scalar series of the events files under ``run_dir``: tag -> [(step, value)]."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
-    files = sorted(Path(run_dir).rglob("events.out.tfevents.*"))
-    if not files:
-        raise FileNotFoundError(f"no tensorboard events file under {run_dir}")
-    series: dict[str, list[tuple[int, float]]] = {}
-    for f in files:
-        acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
-        acc.Reload()
-        for tag in acc.Tags()["scalars"]:
-            series.setdefault(tag, []).extend((e.step, e.value) for e in acc.Scalars(tag))
-    return {k: sorted(v) for k, v in series.items()}
 
 
 def main(argv=None) -> int:
@@ -41,13 +30,22 @@ def main(argv=None) -> int:
     p.add_argument("--tags", nargs="*", default=list(DEFAULT_TAGS))
     p.add_argument("--title", default="")
     p.add_argument("--csv-all", action="store_true", help="every scalar in the CSV, not only the plotted ones")
+    p.add_argument("--label", default="", help="the run's name in the legend (with --also)")
+    p.add_argument("--also", nargs="*", default=[], metavar="LABEL=RUN_DIR", help="other runs drawn in the same panels")
     args = p.parse_args(argv)
+    others = []
+    for item in args.also:
+        label, eq, run_dir = item.partition("=")
+        if not eq or not label or not run_dir:
+            p.error(f"--also takes LABEL=RUN_DIR, got '{item}'")
+        others.append((label, load_scalars(run_dir)))
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     series = load_scalars(args.run_dir)
+    runs = [(args.label or Path(args.run_dir).name, series), *others]
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     chosen = [t for want in args.tags for t in ([want] if want in series else sorted(series)) if want in t]
@@ -57,18 +55,23 @@ def main(argv=None) -> int:
         return 1
     with open(out.with_suffix(".csv"), "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["tag", "step", "value"])
-        for tag in sorted(series) if args.csv_all else chosen:
-            w.writerows((tag, s, v) for s, v in series[tag])
+        w.writerow(["run", "tag", "step", "value"] if others else ["tag", "step", "value"])
+        for label, run in runs:
+            for tag in sorted(run) if args.csv_all else [t for t in chosen if t in run]:
+                w.writerows(((label, tag, s, v) if others else (tag, s, v)) for s, v in run[tag])
     cols = min(3, len(chosen))
     rows = (len(chosen) + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
     for ax, tag in zip(axes.flat, chosen):
-        steps, values = zip(*series[tag])
-        ax.plot(steps, values, lw=1.2)
+        for label, run in runs:
+            if tag in run:
+                steps, values = zip(*run[tag])
+                ax.plot(steps, values, lw=1.2, label=label if others else None)
         ax.set_title(tag, fontsize=9)
         ax.set_xlabel("iteration")
         ax.grid(alpha=0.3)
+        if others:
+            ax.legend(fontsize=7)
     for ax in list(axes.flat)[len(chosen):]:
         ax.axis("off")
     if args.title:

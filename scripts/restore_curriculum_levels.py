@@ -21,26 +21,21 @@ from pathlib import Path
 import torch
 
 from robot_rl.training.checkpoints import atomic_torch_save, checkpoint_iteration
+from robot_rl.training.curves import load_scalars
 from robot_rl.training.runners import ENV_STATE_KEY
 
 log = logging.getLogger("restore_curriculum_levels")
 
 
 def _level_fractions_at(run_dir: Path, iteration: int) -> list[float]:
-    """``Terrain/level_frac_<l>`` at ``iteration`` from the run's events files, in the order they
-    were written (a resumed run that logged an iteration twice: the later value)."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
-    files = sorted(run_dir.glob("events.out.tfevents.*"), key=lambda f: (f.stat().st_mtime, f.name))
+    """``Terrain/level_frac_<l>`` at ``iteration`` from the run's events files (a resumed run that
+    logged an iteration twice: the later session's value)."""
     found: dict[int, float] = {}
-    for f in files:
-        acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
-        acc.Reload()
-        for tag in acc.Tags()["scalars"]:
-            if tag.startswith("Terrain/level_frac_"):
-                for e in acc.Scalars(tag):
-                    if e.step == iteration:
-                        found[int(tag.rsplit("_", 1)[1])] = e.value
+    for tag, values in load_scalars(run_dir).items():
+        if tag.startswith("Terrain/level_frac_"):
+            at = dict(values)
+            if iteration in at:
+                found[int(tag.rsplit("_", 1)[1])] = at[iteration]
     if not found:
         raise SystemExit(f"no Terrain/level_frac_* at iteration {iteration} (the checkpoint's) in the events "
                          f"under {run_dir}")

@@ -1,4 +1,4 @@
-"""scripts/gait_stats.py and scripts/reward_by_step.py on the shipped policies (CPU, 2 worlds)."""
+"""The analysis scripts: gait_stats and reward_by_step on the shipped policies (CPU, 2 worlds), plot_training on hand-written events."""
 
 import importlib.util
 import json
@@ -49,3 +49,24 @@ def test_reward_by_step_splits_the_planner_steps(capsys):
     assert all(0.0 <= float(v) <= 10.0 for v in clf.split()[1:] if v != "nan")
     with pytest.raises(SystemExit):  # no planner, no steps to split by
         _script("reward_by_step").main([str(BASELINE), "--num-envs", "1", "--seconds", "0.1"])
+
+
+def test_plot_training_draws_two_runs_into_one_figure(tmp_path):
+    from torch.utils.tensorboard import SummaryWriter
+
+    for name, value in (("a", 0.25), ("b", 0.75)):
+        with SummaryWriter(log_dir=str(tmp_path / name)) as writer:
+            for step in range(5):
+                writer.add_scalar("Episode_Termination/course_completed", value, step)
+                writer.add_scalar("Train/mean_reward", 10 * value, step)
+    out = tmp_path / "cmp.png"
+    plot = _script("plot_training")
+    assert plot.main([str(tmp_path / "a"), "--label", "A", "--also", f"B={tmp_path / 'b'}", "--out", str(out),
+                      "--tags", "Episode_Termination/course_completed"]) == 0
+    assert out.stat().st_size > 0
+    rows = out.with_suffix(".csv").read_text().splitlines()
+    assert rows[0] == "run,tag,step,value" and len(rows) == 11
+    assert {r.split(",")[0] for r in rows[1:]} == {"A", "B"}
+    assert {float(r.split(",")[3]) for r in rows[1:] if r.startswith("B,")} == {0.75}
+    with pytest.raises(SystemExit):
+        plot.main([str(tmp_path / "a"), "--also", "no-label", "--out", str(out)])

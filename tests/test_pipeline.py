@@ -229,3 +229,75 @@ def test_a_continued_ablation_keeps_its_planner_in_the_stages_it_starts_again(tm
     assert finetune_cfg["env"]["reference"]["fixed_step_time"] == 0.4
     with pytest.raises(ConfigError, match="recorded as 'fixed_T'"):
         run_pipeline(PipelineCfg(resume=str(folder), variant="proposed", common=COMMON))
+
+
+def _log_course_completion(run_dir: Path, steps: range, value: float, session_time: int) -> None:
+    """An events file as a training session writes it, named as if its writer started at
+    ``session_time`` (the unix time in the name orders a run's sessions)."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    scratch = run_dir / f"scratch_{session_time}"
+    with SummaryWriter(log_dir=str(scratch)) as writer:
+        for step in steps:
+            writer.add_scalar("Episode_Termination/course_completed", value, step)
+    (written,) = scratch.glob("events.out.tfevents.*")
+    written.rename(run_dir / f"events.out.tfevents.{session_time}.host.1.0")
+    scratch.rmdir()
+
+
+def test_a_later_session_wins_where_two_logged_the_same_iteration(tmp_path):
+    from robot_rl.training.curves import load_scalars, recent_mean
+
+    _log_course_completion(tmp_path, range(0, 10), 1.0, session_time=2_000_000_000)
+    _log_course_completion(tmp_path, range(5, 15), 0.25, session_time=2_000_000_100)
+    (series,) = load_scalars(tmp_path).values()
+    assert [s for s, _ in series] == list(range(15))
+    assert dict(series)[4] == 1.0 and dict(series)[5] == 0.25  # the resumed session's value
+    assert recent_mean(tmp_path, "Episode_Termination/course_completed", 5) == 0.25
+    assert abs(recent_mean(tmp_path, "Episode_Termination/course_completed", 15) - (5 + 10 * 0.25) / 15) < 1e-6
+    assert recent_mean(tmp_path, "Train/mean_reward", 5) is None
+    assert recent_mean(tmp_path / "empty", "Episode_Termination/course_completed", 5) is None
+
+
+def test_a_budget_closes_a_stage_only_once_it_completes_courses(tmp_path):
+    """``teacher.min_completion``: a spent budget leaves a teacher that does not yet finish its
+    courses open (the pipeline stops before the distillation) and closes it once it does."""
+    gate = {"teacher": 0.8}
+    common = [c for c in COMMON if not c.startswith("agent.max_iterations")] + ["agent.max_iterations=50"]
+    folder = run_pipeline(PipelineCfg(root=str(tmp_path), common=common, stage_budget_s={"teacher": 1e-3},
+                                      stage_min_completion=gate))
+    manifest = json.loads((folder / "pipeline.json").read_text())
+    teacher = manifest["stages"]["teacher"]
+    # an iteration of four envs finishes no course: the stage stays open, the distillation waits
+    assert teacher["status"] == "stopped" and "closed_by" not in teacher
+    assert teacher["course_completed"] is None or teacher["course_completed"] < 0.8
+    assert "distill" not in manifest["stages"]
+
+    # later sessions that finish 85 % of their courses
+    _log_course_completion(Path(teacher["run_dir"]), range(100, 160), 0.85, session_time=4_000_000_000)
+    # a spent budget does not close it below a stricter bar either...
+    run_pipeline(PipelineCfg(resume=str(folder), common=common, stage_budget_s={"teacher": 0.0},
+                             stage_min_completion={"teacher": 0.9}))
+    teacher = json.loads((folder / "pipeline.json").read_text())["stages"]["teacher"]
+    assert teacher["status"] == "stopped" and teacher["course_completed"] == 0.85
+    # ...and closes it at 0.8, after which the other stages run as before
+    run_pipeline(PipelineCfg(resume=str(folder), common=COMMON, stage_budget_s={"teacher": 0.0},
+                             stage_min_completion=gate))
+    stages = json.loads((folder / "pipeline.json").read_text())["stages"]
+    assert stages["teacher"]["status"] == "done" and stages["teacher"]["closed_by"] == "budget_s=0.0"
+    assert stages["teacher"]["course_completed"] == 0.85
+    assert stages["distill"]["status"] == stages["finetune"]["status"] == "done"
+
+
+def test_cli_checks_the_completion_bar():
+    import pytest
+
+    from robot_rl.cli import cmd_pipeline
+    from robot_rl.config import ConfigError
+
+    with pytest.raises(ConfigError, match=r"teacher.min_completion is a share .* in \[0, 1\]"):
+        cmd_pipeline(["teacher.min_completion=80"])
+    with pytest.raises(ConfigError, match="teacher.min_completion"):
+        cmd_pipeline(["teacher.min_completion=most"])
+    with pytest.raises(ConfigError, match="completion_window is a number of iterations"):
+        cmd_pipeline(["completion_window=0"])

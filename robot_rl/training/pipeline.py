@@ -28,6 +28,7 @@ import torch
 from robot_rl.config import ConfigError
 from robot_rl.sim import resolve_device
 from robot_rl.training.checkpoints import atomic_torch_save, checkpoint_iteration, latest_checkpoint
+from robot_rl.training.curves import COURSE_COMPLETED_TAG, recent_mean
 from robot_rl.training.train import TrainCfg, resolve_train_cfg, train
 from robot_rl.utils.files import atomic_write_text
 
@@ -83,6 +84,20 @@ class PipelineCfg:
     budget <= 0 closes a stage that already has a checkpoint as it is (one without runs one
     iteration). A stage stopped by a plain ``max_time_s`` override instead stays open, and the
     pipeline stops there."""
+
+    stage_min_completion: dict[str, float] = field(default_factory=dict)
+    """Course completion a stage must have reached before a budget may close it (CLI
+    ``teacher.min_completion=0.8``): the mean share of episode endings that finished their course
+    (``Episode_Termination/course_completed``) over the stage's last ``completion_window`` logged
+    iterations. Below it the budget only stops the stage: it stays open, the pipeline stops there
+    and the next invocation trains it on. Why: a teacher closed too early is cloned as it is (the
+    twelfth session closed an ablation's teacher by budget at 1805 iterations and 0.32 completion;
+    its mean action stalled, and so did the student distilled from it, while the proposed teacher
+    went from 0.27 to 0.88 between iterations 2300 and 2350). Stages not named close on their
+    budget unconditionally; ``max_iterations`` always closes a stage."""
+
+    completion_window: int = 50
+    """Iterations over which ``stage_min_completion`` averages (CLI ``completion_window=50``)."""
 
 
 class Manifest:
@@ -181,6 +196,30 @@ def reopen_stage(manifest: Manifest, stage: str) -> None:
     log.info("stage %s reopened at %s iterations; later stages start again", stage, entry.get("iterations"))
 
 
+def completion_gate(cfg: PipelineCfg, stage: str, entry: dict) -> str | None:
+    """Record the stage's recent course completion in its manifest entry; say why its budget may not
+    close it (``stage_min_completion``), or None when it may."""
+    share = recent_mean(entry["run_dir"], COURSE_COMPLETED_TAG, cfg.completion_window)
+    entry["course_completed"] = None if share is None else round(share, 4)
+    need = cfg.stage_min_completion.get(stage)
+    if need is None:
+        return None
+    if share is None:
+        return f"its run logged no {COURSE_COMPLETED_TAG}, so {stage}.min_completion={need} cannot be checked"
+    if share < need:
+        return (f"its course completion over the last {cfg.completion_window} iterations is {share:.3f}, "
+                f"below {stage}.min_completion={need}")
+    return None
+
+
+def _keep_open(manifest: Manifest, stage: str, entry: dict, why: str, folder: Path) -> Path:
+    entry["status"] = "stopped"
+    manifest.save()
+    log.warning("stage %s stays open: %s. resume=%s trains it on (with a new budget); lower or drop "
+                "%s.min_completion to close it as it is", stage, why, folder, stage)
+    return folder
+
+
 def run_pipeline(cfg: PipelineCfg) -> Path:
     """Run (or continue) all three stages; returns the pipeline folder."""
     if cfg.reopen is not None and not cfg.resume:
@@ -229,6 +268,9 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
         if budget is not None and budget <= 0 and entry.get("run_dir") and latest_checkpoint(entry["run_dir"]):
             # a spent budget closes a stage that has a checkpoint without building its env again
             _record_final(entry, entry["run_dir"])
+            why = completion_gate(cfg, stage, entry)
+            if why is not None:
+                return _keep_open(manifest, stage, entry, why, folder)
             entry.update(status="done", closed_by=f"budget_s={budget}")
             manifest.save()
             log.info("stage %s closed at %d iterations (budget spent)", stage, entry["iterations"])
@@ -248,8 +290,11 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
         entry.setdefault("sessions", []).append({
             "started": started, "wall_s": round(time.monotonic() - t0, 1), "iterations": [from_iteration, reached],
             "num_envs": stage_cfg.env.num_envs, **where})
+        why = completion_gate(cfg, stage, entry)
         if reached >= stage_cfg.agent.max_iterations:
             entry["status"], entry["closed_by"] = "done", "max_iterations"
+        elif budget is not None and why is not None:
+            return _keep_open(manifest, stage, entry, why, folder)
         elif budget is not None:
             entry["status"], entry["closed_by"] = "done", f"budget_s={budget}"
         else:

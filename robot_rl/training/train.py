@@ -259,6 +259,9 @@ def train(cfg: TrainCfg, on_run_dir=None) -> Path | None:
         runner.logger.stop_logging_writer()
         log.info("time budget of %.0f s spent after iteration %d of %d; resume=%s continues",
                  cfg.max_time_s, runner.current_learning_iteration, cfg.agent.max_iterations, run_dir)
+    writer = getattr(runner.logger, "writer", None)
+    if writer is not None and hasattr(writer, "flush"):
+        writer.flush()  # the pipeline's completion gate reads the events back in this process
     dt = time.time() - t0
     done = runner.current_learning_iteration - start_it + 1
     steps = done * cfg.agent.num_steps_per_env * env.num_envs

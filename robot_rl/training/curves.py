@@ -1,0 +1,54 @@
+"""A run's training curves, read back from its tensorboard events.
+
+One reader for the plotting script, the curriculum repair script and the pipeline's stage gate
+(:func:`recent_mean`): rsl-rl's runners write every logged scalar there, one events file per
+training session, so a run resumed over several sessions has several files.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+COURSE_COMPLETED_TAG = "Episode_Termination/course_completed"
+"""Share of the episodes ended in an iteration that ended by finishing their course (0..1)."""
+
+
+def _session_order(path: Path) -> tuple[int, str]:
+    # events.out.tfevents.<unix time>.<host>.<pid>.<n>: the writer's start time orders the sessions
+    # (file times do not survive every copy)
+    field = path.name.split(".")[3] if path.name.count(".") >= 3 else ""
+    return (int(field) if field.isdigit() else 0, str(path))
+
+
+def load_scalars(run_dir: str | Path) -> dict[str, list[tuple[int, float]]]:
+    """Every scalar series under ``run_dir``: tag -> [(iteration, value)] sorted by iteration.
+
+    A resumed session logs again from its checkpoint's iteration, so two sessions can hold the same
+    iteration: the later session's value is kept (it is the one the run went on from).
+    """
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    files = sorted(Path(run_dir).rglob("events.out.tfevents.*"), key=_session_order)
+    if not files:
+        raise FileNotFoundError(f"no tensorboard events file under {run_dir}")
+    series: dict[str, dict[int, float]] = {}
+    for f in files:
+        acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
+        acc.Reload()
+        for tag in acc.Tags()["scalars"]:
+            series.setdefault(tag, {}).update((e.step, e.value) for e in acc.Scalars(tag))
+    return {tag: sorted(values.items()) for tag, values in series.items()}
+
+
+def recent_mean(run_dir: str | Path, tag: str, window: int) -> float | None:
+    """Mean of ``tag`` over the last ``window`` logged iterations of the run; None when never logged."""
+    if window < 1:
+        raise ValueError(f"window must be >= 1, got {window}")
+    try:
+        values = load_scalars(run_dir).get(tag)
+    except FileNotFoundError:
+        return None
+    if not values:
+        return None
+    last = [v for _, v in values[-window:]]
+    return sum(last) / len(last)
