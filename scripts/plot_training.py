@@ -7,7 +7,7 @@ A tag that names a series exactly selects that series alone; otherwise it select
 a substring of. With none given a default set is plotted. ``--csv-all`` writes every scalar to the CSV.
 ``--label`` names the run and ``--also LABEL=RUN_DIR`` (repeatable) draws other runs' series of the
 same tags into the same panels, e.g. an ablation's teacher against the proposed one; the CSV then
-has a ``run`` column first.
+has one row per iteration and a ``<label>:<tag>`` column per run and series.
 """
 
 from __future__ import annotations
@@ -46,6 +46,9 @@ def main(argv=None) -> int:
 
     series = load_scalars(args.run_dir)
     runs = [(args.label or Path(args.run_dir).name, series), *others]
+    runs_by_label = dict(runs)
+    if len(runs_by_label) < len(runs):
+        p.error("every run needs its own label (--label for the first)")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     chosen = [t for want in args.tags for t in ([want] if want in series else sorted(series)) if want in t]
@@ -55,10 +58,17 @@ def main(argv=None) -> int:
         return 1
     with open(out.with_suffix(".csv"), "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["run", "tag", "step", "value"] if others else ["tag", "step", "value"])
-        for label, run in runs:
-            for tag in sorted(run) if args.csv_all else [t for t in chosen if t in run]:
-                w.writerows(((label, tag, s, v) if others else (tag, s, v)) for s, v in run[tag])
+        if others:  # one row per iteration, one column per run and tag (a long table repeats both names)
+            cols = [(label, tag) for label, run in runs
+                    for tag in (sorted(run) if args.csv_all else [t for t in chosen if t in run])]
+            at = {col: dict(runs_by_label[col[0]][col[1]]) for col in cols}
+            w.writerow(["step", *(f"{label}:{tag}" for label, tag in cols)])
+            for step in sorted({s for col in cols for s in at[col]}):
+                w.writerow([step, *(f"{at[col][step]:.6g}" if step in at[col] else "" for col in cols)])
+        else:
+            w.writerow(["tag", "step", "value"])
+            for tag in sorted(series) if args.csv_all else chosen:
+                w.writerows((tag, s, v) for s, v in series[tag])
     cols = min(3, len(chosen))
     rows = (len(chosen) + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)

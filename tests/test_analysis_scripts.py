@@ -65,8 +65,7 @@ def test_plot_training_draws_two_runs_into_one_figure(tmp_path):
                       "--tags", "Episode_Termination/course_completed"]) == 0
     assert out.stat().st_size > 0
     rows = out.with_suffix(".csv").read_text().splitlines()
-    assert rows[0] == "run,tag,step,value" and len(rows) == 11
-    assert {r.split(",")[0] for r in rows[1:]} == {"A", "B"}
-    assert {float(r.split(",")[3]) for r in rows[1:] if r.startswith("B,")} == {0.75}
+    assert rows[0] == "step,A:Episode_Termination/course_completed,B:Episode_Termination/course_completed"
+    assert rows[1:] == [f"{step},0.25,0.75" for step in range(5)]
     with pytest.raises(SystemExit):
         plot.main([str(tmp_path / "a"), "--also", "no-label", "--out", str(out)])
