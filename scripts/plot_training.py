@@ -59,12 +59,12 @@ def main(argv=None) -> int:
     with open(out.with_suffix(".csv"), "w", newline="") as f:
         w = csv.writer(f)
         if others:  # one row per iteration, one column per run and tag (a long table repeats both names)
-            cols = [(label, tag) for label, run in runs
-                    for tag in (sorted(run) if args.csv_all else [t for t in chosen if t in run])]
-            at = {col: dict(runs_by_label[col[0]][col[1]]) for col in cols}
-            w.writerow(["step", *(f"{label}:{tag}" for label, tag in cols)])
-            for step in sorted({s for col in cols for s in at[col]}):
-                w.writerow([step, *(f"{at[col][step]:.6g}" if step in at[col] else "" for col in cols)])
+            columns = [(label, tag) for label, run in runs
+                       for tag in (sorted(run) if args.csv_all else [t for t in chosen if t in run])]
+            at = {col: dict(runs_by_label[col[0]][col[1]]) for col in columns}
+            w.writerow(["step", *(f"{label}:{tag}" for label, tag in columns)])
+            for step in sorted({s for col in columns for s in at[col]}):
+                w.writerow([step, *(f"{at[col][step]:.6g}" if step in at[col] else "" for col in columns)])
         else:
             w.writerow(["tag", "step", "value"])
             for tag in sorted(series) if args.csv_all else chosen:
