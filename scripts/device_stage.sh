@@ -14,7 +14,8 @@
 # GPU machine: call 1 `mkdir -p /root/parts && cp .device/s1/* /root/parts/` carry [".device/s1"],
 # call 2 the same with s2, then the work call carries [".device/s3", ...] and starts with
 # `bash scripts/device_install.sh`, which unpacks the parts into /root/site.
-# Rerun after the tree grows by more than the margin it prints (it keeps .device/w*, run, the cache).
+# Rerun after the tree grows by more than the margin (it keeps .device/w*, run, the cache); files
+# absent from the working tree (e.g. policies/ moved aside for the bootstrap calls) do not count.
 # Careful: the shared stage script starts with `rm -rf .device`, the carried pipeline (.device/run)
 # and the kernel cache included: move those aside before staging the wheels again.
 set -euo pipefail
@@ -50,9 +51,13 @@ python3 -c "import sys; sys.path.insert(0, sys.argv[1]); import warp, rsl_rl, te
   || { echo "the unpacked site does not import (warp, rsl_rl, tensordict, gymnasium)" >&2; exit 2; }
 echo "unpacked $(ls "$stage/site" | wc -l) entries, $(du -sh "$stage/site" | cut -f1); compressing (a few minutes)"
 tar -cf - -C "$stage/site" . | xz -T0 -9e > "$stage/site.tar.xz"
-# a bootstrap call carries the tree too: each part gets what the tree leaves of 64 MiB, less 1 MB
-tree=$( (git ls-files -z; git ls-files -z --others --exclude-standard) | xargs -0 du -cb 2>/dev/null | tail -n 1 | cut -f1)
-part=$(( 64 * 1024 * 1024 - tree - 1000000 ))
+# a bootstrap call carries the tree too: each part gets what the tree leaves of 64 MiB, less a
+# margin for the tree to grow into before the parts must be cut again (TREE_MARGIN_MB, default 1)
+# (du fails on tracked files that are not on disk: it still counts the others)
+tree=$( (git ls-files -z; git ls-files -z --others --exclude-standard) | { xargs -0 du -cb 2>/dev/null || true; } | tail -n 1 | cut -f1)
+margin_mb=${TREE_MARGIN_MB:-1}
+[[ "$margin_mb" =~ ^[0-9]+$ ]] || { echo "TREE_MARGIN_MB must be a whole number of MB, got '$margin_mb'" >&2; exit 2; }
+part=$(( 64 * 1024 * 1024 - tree - margin_mb * 1000000 ))
 total=$(stat -c %s "$stage/site.tar.xz")
 [ $(( 2 * part )) -lt "$total" ] || part=$(( (total + 1) / 2 ))  # all of it in two parts if it fits
 split -b "$part" -d -a 2 "$stage/site.tar.xz" "$stage/site.part."

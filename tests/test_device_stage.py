@@ -96,6 +96,21 @@ def test_a_damaged_or_missing_part_is_refused(tmp_path):
     assert unchecked.returncode == 3 and ".device/s3" in unchecked.stderr
 
 
+def test_staging_counts_the_tree_on_disk_and_checks_its_margin(tmp_path):
+    """A tracked folder moved aside for the bootstrap calls (policies/) does not stop the staging,
+    and the margin left for the tree to grow must be a whole number of MB."""
+    repo = _repo(tmp_path)
+    (repo / "policies").mkdir()
+    (repo / "policies" / "model.pt").write_bytes(b"x" * 1000)
+    subprocess.run(["git", "add", "policies/model.pt"], cwd=repo, check=True)
+    shutil.move(repo / "policies", tmp_path / "aside")
+    staged = _run("scripts/device_stage.sh", repo, TREE_MARGIN_MB="3")
+    assert staged.returncode == 0, staged.stderr
+    assert (repo / ".device" / "s1" / "site.part.00").is_file()
+    refused = _run("scripts/device_stage.sh", repo, TREE_MARGIN_MB="3.5")
+    assert refused.returncode == 2 and "TREE_MARGIN_MB" in refused.stderr
+
+
 def test_a_wheel_that_needs_pip_is_not_unpacked(tmp_path):
     repo = _repo(tmp_path)
     _wheel(repo / ".device" / "w2" / "needs_pip-0.1-py3-none-any.whl", "needs_pip", data_folder=True)
