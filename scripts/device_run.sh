@@ -31,6 +31,8 @@
 # EXTRA_OVERRIDES="k=v ...": continue adds them to the run's own flags (e.g. a learner the bench picked).
 # ROBOT_RL_COMMIT=<hash>: the commit pipeline.json records per session (the device's tree has no git).
 # REOPEN=<stage>: continue trains that closed stage on (its later stages start again from it).
+# TEACHER_MIN_COMPLETION=<0..1> (default 0.8; empty: off): continue's budget closes an open teacher
+# only once it completes that share of its courses (robot-rl pipeline teacher.min_completion).
 # RUN_CHECK=1: continue first runs gpu_check (graph vs eager, both graphed learners vs rsl-rl's) and
 # trains with agent.graphed_update=false unless it passes.
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also 3 / 6 solver iterations at 4096; 2: and the old 10 / 20.
@@ -226,6 +228,10 @@ print(" ".join(flags))
 PY
 )
   best="$best ${EXTRA_OVERRIDES:-}"  # e.g. the learner an earlier bench picked: "$(cat /root/env_variant.txt)"
+  # a budget closes the teacher only once it finishes most of its courses (docs/training.md, the
+  # fixed-T teacher closed at 1805 iterations): TEACHER_MIN_COMPLETION= (empty) closes it regardless
+  gate=${TEACHER_MIN_COMPLETION-0.8}
+  [ -n "$gate" ] && best="$best teacher.min_completion=$gate"
   if [ -n "${RUN_CHECK:-}" ]; then  # a fresh machine: confirm the graphed learners before training with them
     timeout 150 python scripts/gpu_check.py --num-envs 64 --steps 12 --out "$OUT/gpu_check.json" > $W/gpu_check.log 2>&1
     if ! graphed_confirmed; then

@@ -75,8 +75,16 @@ def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
     rollout = (tmp_path / "outm" / "teacher_rollout.txt").read_text()
     assert rollout.count("terminations over") == 2, rollout
     parts = sorted((tmp_path / "outm").glob("pipeline.tar.part.*"))
-    # teacher closed, distillation trained and left open (the calls that wait for a walking student)
-    third = _run(["continue", "250", "0", "2"], tmp_path / "wd", tmp_path / "outd", run_dir=_carry(tmp_path, "outd0", parts))
+    # a teacher that finishes no course stays open under the default completion gate: no distillation
+    gated = _run(["continue", "250", "0", "2"], tmp_path / "wg", tmp_path / "outg", run_dir=_carry(tmp_path, "outg0", parts))
+    assert gated.returncode == 0, gated.stdout[-2000:] + gated.stderr[-2000:]
+    assert "stage teacher stays open" in (tmp_path / "wg" / "train.log").read_text()
+    with tarfile.open(fileobj=io.BytesIO(b"".join(p.read_bytes() for p in sorted((tmp_path / "outg").glob("pipeline.tar.part.*"))))) as tar:
+        stages = json.load(tar.extractfile(next(n for n in tar.getnames() if n.endswith("pipeline.json"))))["stages"]
+    assert stages["teacher"]["status"] == "stopped" and "distill" not in stages
+    # without the gate: teacher closed, distillation trained and left open (the calls that wait for a walking student)
+    third = _run(["continue", "250", "0", "2"], tmp_path / "wd", tmp_path / "outd", run_dir=_carry(tmp_path, "outd0", parts),
+                 TEACHER_MIN_COMPLETION="")
     assert third.returncode == 0, third.stdout[-2000:] + third.stderr[-2000:]
     parts = sorted((tmp_path / "outd").glob("pipeline.tar.part.*"))
     with tarfile.open(fileobj=io.BytesIO(b"".join(p.read_bytes() for p in parts))) as tar:
