@@ -53,7 +53,7 @@ def rollout_contacts(checkpoint: str, terrain: str, difficulty: float, num_envs:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("policies", nargs="+", metavar="LABEL=CHECKPOINT", help="model_<it>.pt or run folders")
+    p.add_argument("policies", nargs="+", metavar="[LABEL=]CHECKPOINT", help="model_<it>.pt or run folders (unlabelled: the run folder names it)")
     p.add_argument("--terrain", default="flat", help="flat, height, up_stairs, down_stairs, flat_ground")
     p.add_argument("--difficulty", type=float, default=1.0)
     p.add_argument("--num-envs", type=int, default=16)
@@ -68,14 +68,18 @@ def main(argv=None) -> int:
     from robot_rl.tools.gait import summarise, touchdowns, world_gaits
     from robot_rl.utils.files import atomic_write_text
 
+    from robot_rl.config import ConfigError
+    from robot_rl.tools.loading import parse_labelled
+
     specs = []
     for item in a.policies:
-        label, sep, path = item.partition("=")
-        if not sep or not label or not path:
-            p.error(f"'{item}': give LABEL=CHECKPOINT")
-        if not Path(path).exists():
+        try:
+            label, path = parse_labelled(item)  # a bare path is labelled by its run folder
+        except ConfigError as e:
+            p.error(str(e))
+        if not path.exists():
             p.error(f"{label}: no checkpoint at {path}")
-        specs.append((label, path))
+        specs.append((label, str(path)))
     report = {"settings": {k: v for k, v in vars(a).items() if k not in ("policies", "json")}, "policies": {}}
     header = (f"{'policy':>12} {'worlds':>6} {'steps':>6} {'step s':>7} {'step m':>7} {'repeat/100':>10} "
               f"{'T asym':>7} {'L asym':>7} {'L asym p90':>10} {'asym worlds':>11} {'ended':>5} {'alive s':>7}")
