@@ -11,6 +11,8 @@ import json
 import os
 import sys
 
+from robot_rl.utils.files import atomic_write_text
+
 COLUMNS = ("variant", "num_envs", "physics_step_ms", "physics_in_rollout_ms", "env_step_ms", "env_vs_physics", "post_physics_ms",
            "observations_ms", "resets_and_rest_ms", "ppo_iteration_s", "ppo_env_steps_per_s", "ppo_logged_env_steps_per_s", "ppo_vs_floor",
            "max_contacts_per_world", "max_penetration_mm", "overflow_resets")
@@ -28,10 +30,7 @@ def merge(label: str, new_path: str, session_path: str) -> tuple[float, str]:
     for r in new["results"]:
         r["variant"] = " ".join(x for x in (label, r.get("agent_variant", "")) if x)
     rows += new["results"]
-    tmp = session_path + ".tmp"
-    with open(tmp, "w") as f:  # closed (flushed) before the rename makes it the session file
-        json.dump({"meta": new["meta"], "results": rows}, f, indent=2)
-    os.replace(tmp, session_path)
+    atomic_write_text(session_path, json.dumps({"meta": new["meta"], "results": rows}, indent=2))
     at_4096 = [r for r in new["results"] if r["num_envs"] == 4096 and "error" not in r]
     if not at_4096:
         return 0.0, ""

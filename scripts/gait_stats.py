@@ -65,11 +65,10 @@ def main(argv=None) -> int:
     p.add_argument("--json", default=None, help="write the summaries and per-world gaits here")
     a = p.parse_args(argv)
 
-    from robot_rl.tools.gait import summarise, touchdowns, world_gaits
-    from robot_rl.utils.files import atomic_write_text
-
     from robot_rl.config import ConfigError
+    from robot_rl.tools.gait import summarise, touchdowns, world_gaits
     from robot_rl.tools.loading import parse_labelled
+    from robot_rl.utils.files import atomic_write_text
 
     specs = []
     for item in a.policies:
