@@ -562,3 +562,21 @@ def test_an_atomic_overwrite_keeps_the_old_files_mode(tmp_path):
     os.chmod(tmp_path / "c.yaml", 0o640)
     save_yaml(TaskCfg(), tmp_path / "c.yaml")
     assert stat.S_IMODE((tmp_path / "c.yaml").stat().st_mode) == 0o640
+
+
+def test_a_failed_atomic_write_keeps_the_previous_file_and_leaves_no_temp_file(tmp_path):
+    import torch
+
+    from robot_rl.training.checkpoints import atomic_torch_save
+
+    target = tmp_path / "model_3.pt"
+    atomic_torch_save({"iter": 1}, target)
+
+    class Unpicklable:
+        def __reduce__(self):
+            raise RuntimeError("cannot pickle this")
+
+    with pytest.raises(RuntimeError, match="cannot pickle"):
+        atomic_torch_save({"iter": 2, "bad": Unpicklable()}, target)
+    assert torch.load(target)["iter"] == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model_3.pt"]

@@ -4,37 +4,19 @@ from __future__ import annotations
 
 import os
 import re
-import tempfile
 from pathlib import Path
 
 import torch
 
-from robot_rl.utils.files import mode_for
+from robot_rl.utils.files import atomic_write
 
 _MODEL_RE = re.compile(r"model_(\d+)\.pt$")
 
 
 def atomic_torch_save(obj, path: str | os.PathLike) -> Path:
-    """``torch.save`` to a temporary file in the same folder, fsync, then rename over ``path``.
-
-    A crash mid-write leaves the previous checkpoint intact, never a truncated one.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    mode = mode_for(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(obj, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, mode)  # mkstemp's 0600 would hide checkpoints from other users
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    """``torch.save`` ``obj`` to ``path`` atomically (``utils.files.atomic_write``): a crash
+    mid-write leaves the previous checkpoint intact, never a truncated one."""
+    return atomic_write(path, lambda fh: torch.save(obj, fh))
 
 
 #: what a checkpoint needs for inference and for initialising a later stage from its policy

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+from typing import BinaryIO, Callable
 
 
 def current_umask() -> int:
@@ -31,17 +32,19 @@ def mode_for(path: Path) -> int:
         return 0o666 & ~current_umask()
 
 
-def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically: a temp file in the same folder is written,
-    fsynced, given ``mode_for(path)`` and ``os.replace``d over ``path``, so readers never see a
-    partial file; the temp file is removed on failure. Parent folders are created. Returns the path."""
+def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], object]) -> Path:
+    """Write ``path`` atomically through ``write(handle)``: ``write`` fills a binary handle on a temp
+    file in the same folder, which is then fsynced, given ``mode_for(path)`` (``mkstemp``'s 0o600
+    would hide the file from other users) and ``os.replace``d over ``path``, so readers never see a
+    partial file and a crash mid-write leaves the previous file intact. The temp file is removed on
+    failure. Parent folders are created. Returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     mode = mode_for(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, mode)
@@ -53,3 +56,9 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
             pass
         raise
     return path
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically (``atomic_write``). Returns the path."""
+    data = text.encode("utf-8")
+    return atomic_write(path, lambda fh: fh.write(data))
