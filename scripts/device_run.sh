@@ -25,7 +25,8 @@
 #       is left.
 #
 # Everything worth keeping lands in $OUT (8 files at most): bench_teacher.json, gpu_check.json,
-# teacher_rollout.txt (continue: the teacher's last checkpoint rolled out, mean action and noisy),
+# teacher_rollout.txt (continue: the teacher's last checkpoint rolled out, mean action and noisy, DIAG_ENVS
+# worlds (256) for DIAG_S simulated seconds (12), killed after DIAG_TIMEOUT_S (120)),
 # pipeline.tar.part.* (a gzip-compressed tar: pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
 # EXTRA_OVERRIDES="k=v ...": continue adds them to the run's own flags (e.g. a learner the bench picked).
@@ -250,14 +251,21 @@ PY
     distill.agent.max_iterations=100000 distill.agent.save_interval=10 \
     finetune.agent.max_iterations=100000 finetune.agent.save_interval=20 > $W/train.log 2>&1 || rc=$?
   # does the teacher's MEAN action walk? (distillation clones it; the fourth session's teacher
-  # walked only with its sampling noise): EVAL_ENVS worlds, 12 s, deterministic, then with its own std
+  # walked only with its sampling noise): DIAG_ENVS worlds, DIAG_S s, deterministic, then with its own std
   teacher_ckpt=$(ls -t "$folder"/teacher/*/model_*.pt 2>/dev/null | head -n 1)
   teacher_open=$(python -c "import json; print(json.load(open('$folder/pipeline.json'))['stages']['teacher']['status'] != 'done')")
-  if [ -n "$teacher_ckpt" ] && [ "$teacher_open" = True ] && [ "$(left)" -gt 150 ]; then
+  if [ -n "$teacher_ckpt" ] && [ "$teacher_open" = True ] && [ "$(left)" -gt $((2 * ${DIAG_TIMEOUT_S:-120} + 30)) ]; then
     for noise in 0 policy; do
       echo "== $(basename "$teacher_ckpt"), action noise $noise" >> "$OUT/teacher_rollout.txt"
-      timeout 60 python scripts/rollout_diagnostics.py "$teacher_ckpt" --num-envs $EVAL_ENVS --seconds ${DIAG_S:-12} --noise $noise 2>&1 \
-        | grep -E "^t=|terminations" >> "$OUT/teacher_rollout.txt"
+      # its own log: a rollout killed by the timeout (or failing) says so instead of printing nothing
+      diag_rc=0
+      timeout ${DIAG_TIMEOUT_S:-120} python scripts/rollout_diagnostics.py "$teacher_ckpt" --num-envs ${DIAG_ENVS:-256} \
+        --seconds ${DIAG_S:-12} --noise $noise > $W/rollout.log 2>&1 || diag_rc=$?
+      grep -E "^t=|terminations" $W/rollout.log >> "$OUT/teacher_rollout.txt" || true
+      if [ "$diag_rc" != 0 ]; then
+        { echo "rollout exited $diag_rc (124: killed after DIAG_TIMEOUT_S=${DIAG_TIMEOUT_S:-120} s); its last lines:"
+          tail -n 3 $W/rollout.log; } >> "$OUT/teacher_rollout.txt"
+      fi
     done
     cat "$OUT/teacher_rollout.txt"
   fi

@@ -5,8 +5,9 @@
 
 
 Every 2 s: the reference manager's logged |CoM x error|, |swing x error| and CLF ``V`` (as in
-training's ``Reference/*`` scalars), the mean ``l_des``, stance index, episode time and the deepest
-contact penetration of the window; at the end the terminations counted. ``key=value`` arguments
+training's ``Reference/*`` scalars), the means of ``l_des``, the step time ``T_s``, the vertical CoM
+velocity target ``u_des`` and the stance index, the episode time and the deepest contact penetration
+of the window; at the end the terminations counted. ``key=value`` arguments
 override the checkpoint's run config (e.g. solver settings, to see their effect on a walking
 policy's contacts). ``--noise`` adds
 Gaussian noise of that std to the deterministic action, as PPO's sampling does in training
@@ -76,7 +77,8 @@ def main(argv=None) -> int:
                 logged = ref.log()  # the training log's Reference/* figures of this step
                 print(f"t={k * env.step_dt:5.1f} s  |com_x err| {logged['Reference/com_x_error']:.3f} m  "
                       f"|swing_x err| {logged['Reference/swing_x_error']:.3f} m  "
-                      f"l_des {ref.output.l_des.mean():.3f} m  V {logged['Reference/V']:.1f}  "
+                      f"l_des {ref.output.l_des.mean():.3f} m  T_s {ref.output.T_s.mean():.3f} s  "
+                      f"u_des {ref.output.u_des.mean():+.3f} m/s  V {logged['Reference/V']:.1f}  "
                       f"stance index {ref.output.stance_index.float().mean():.2f}  "
                       f"episode {env.episode_time_s.mean():.1f} s  penetration {1e3 * deepest:.1f} mm", flush=True)
                 deepest = 0.0

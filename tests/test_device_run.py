@@ -26,8 +26,9 @@ def _carry(tmp_path, name, parts):
 
 
 def _run(phase_args, work, out, run_dir=None, **extra_env):
-    env = dict(os.environ, SKIP_BENCH="1", NUM_ENVS="2", EVAL_ENVS="2", DIAG_S="0.5", WORK_DIR=str(work), OUT=str(out),
-               ROBOT_RL_DEVICE="cpu", **extra_env)
+    env = dict(os.environ, SKIP_BENCH="1", NUM_ENVS="2", EVAL_ENVS="2", DIAG_S="0.5", DIAG_ENVS="2",
+               DIAG_TIMEOUT_S="60", WORK_DIR=str(work), OUT=str(out), ROBOT_RL_DEVICE="cpu")
+    env.update(extra_env)
     # without RUN_DIR the script resumes .device/run_<RUN_NAME> of the checkout, which holds the real
     # device runs: a new run gets an empty folder instead
     if run_dir is None:
@@ -76,8 +77,11 @@ def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
     assert rollout.count("terminations over") == 2, rollout
     parts = sorted((tmp_path / "outm").glob("pipeline.tar.part.*"))
     # a teacher that finishes no course stays open under the default completion gate: no distillation
-    gated = _run(["continue", "250", "0", "2"], tmp_path / "wg", tmp_path / "outg", run_dir=_carry(tmp_path, "outg0", parts))
+    # (and its rollout, given 1 s, is killed: the call says so and goes on)
+    gated = _run(["continue", "250", "0", "2"], tmp_path / "wg", tmp_path / "outg", run_dir=_carry(tmp_path, "outg0", parts),
+                 DIAG_TIMEOUT_S="1")
     assert gated.returncode == 0, gated.stdout[-2000:] + gated.stderr[-2000:]
+    assert (tmp_path / "outg" / "teacher_rollout.txt").read_text().count("rollout exited 124") == 2
     assert "stage teacher stays open" in (tmp_path / "wg" / "train.log").read_text()
     with tarfile.open(fileobj=io.BytesIO(b"".join(p.read_bytes() for p in sorted((tmp_path / "outg").glob("pipeline.tar.part.*"))))) as tar:
         stages = json.load(tar.extractfile(next(n for n in tar.getnames() if n.endswith("pipeline.json"))))["stages"]
