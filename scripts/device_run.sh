@@ -254,16 +254,17 @@ PY
   # walked only with its sampling noise): DIAG_ENVS worlds, DIAG_S s, deterministic, then with its own std
   teacher_ckpt=$(ls -t "$folder"/teacher/*/model_*.pt 2>/dev/null | head -n 1)
   teacher_open=$(python -c "import json; print(json.load(open('$folder/pipeline.json'))['stages']['teacher']['status'] != 'done')")
-  if [ -n "$teacher_ckpt" ] && [ "$teacher_open" = True ] && [ "$(left)" -gt $((2 * ${DIAG_TIMEOUT_S:-120} + 30)) ]; then
+  diag_timeout=${DIAG_TIMEOUT_S:-120}
+  if [ -n "$teacher_ckpt" ] && [ "$teacher_open" = True ] && [ "$(left)" -gt $((2 * diag_timeout + 30)) ]; then
     for noise in 0 policy; do
       echo "== $(basename "$teacher_ckpt"), action noise $noise" >> "$OUT/teacher_rollout.txt"
       # its own log: a rollout killed by the timeout (or failing) says so instead of printing nothing
       diag_rc=0
-      timeout ${DIAG_TIMEOUT_S:-120} python scripts/rollout_diagnostics.py "$teacher_ckpt" --num-envs ${DIAG_ENVS:-256} \
+      timeout $diag_timeout python scripts/rollout_diagnostics.py "$teacher_ckpt" --num-envs ${DIAG_ENVS:-256} \
         --seconds ${DIAG_S:-12} --noise $noise > $W/rollout.log 2>&1 || diag_rc=$?
       grep -E "^t=|terminations" $W/rollout.log >> "$OUT/teacher_rollout.txt" || true
       if [ "$diag_rc" != 0 ]; then
-        { echo "rollout exited $diag_rc (124: killed after DIAG_TIMEOUT_S=${DIAG_TIMEOUT_S:-120} s); its last lines:"
+        { echo "rollout exited $diag_rc (124: killed after DIAG_TIMEOUT_S=$diag_timeout s); its last lines:"
           tail -n 3 $W/rollout.log; } >> "$OUT/teacher_rollout.txt"
       fi
     done

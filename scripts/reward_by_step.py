@@ -46,7 +46,7 @@ def main(argv=None) -> int:
     alive = torch.ones(n, dtype=torch.bool, device=env.device)
     step_sum = torch.zeros(n, len(names), device=env.device)  # this planner step's terms so far
     step_len = torch.zeros(n, device=env.device)  # its control steps so far
-    per_s, feet_gap = [], []  # per finished step: terms per second [len(names)], feet x gap [m]
+    per_s, feet_gap = [], []  # per control step with finished steps: terms per second [k, len(names)], feet x gap [k] m
     prev = torch.stack([rm.episode_sums[k] for k in names], -1).clone()
     obs = vec.get_observations()
     try:
@@ -63,9 +63,8 @@ def main(argv=None) -> int:
                     feet_x = env.robot.foot_pos_w[:, :, 0]
                     gap = (feet_x[:, 0] - feet_x[:, 1]).abs()
                     dur = step_len * env.step_dt
-                    for w in torch.nonzero(closed).flatten().tolist():
-                        per_s.append((step_sum[w] / dur[w]).cpu().numpy())
-                        feet_gap.append(float(gap[w]))
+                    per_s.append((step_sum[closed] / dur[closed, None]).cpu().numpy())
+                    feet_gap.append(gap[closed].cpu().numpy())
                 restart = env.reference.planner.output.foot_switch | ended
                 step_sum = torch.where(restart[:, None], 0.0, step_sum) + torch.where(ended[:, None], 0.0, paid)
                 step_len = torch.where(restart, 0.0, step_len) + 1.0
@@ -75,7 +74,7 @@ def main(argv=None) -> int:
     if not per_s:
         print("no planner steps were completed: nothing to report")
         return 1
-    terms, gap = np.stack(per_s), np.array(feet_gap)
+    terms, gap = np.concatenate(per_s), np.concatenate(feet_gap)
     short = gap < a.short_m
     print(f"{a.terrain} at d = {a.difficulty}: {len(gap)} steps, {int(short.sum())} short "
           f"(feet < {a.short_m} m apart after it); terms per second, as paid")

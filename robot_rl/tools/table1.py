@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Sequence
 
 from robot_rl.config import ConfigError
+from robot_rl.utils.files import atomic_write_text
 
 COLUMNS = ("baseline", "no_momentum", "fixed_T", "proposed")
 """Table I's columns in the paper's order."""
@@ -175,6 +176,5 @@ def main(argv: Sequence[str] | None = None) -> int:
     text = format_table(columns, overrides, notes)
     print(text, end="")
     if a.out:
-        Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(a.out).write_text(text)
+        atomic_write_text(a.out, text)
     return 0
