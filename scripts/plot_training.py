@@ -7,7 +7,8 @@ A tag that names a series exactly selects that series alone; otherwise it select
 a substring of. With none given a default set is plotted. ``--csv-all`` writes every scalar to the CSV.
 ``--label`` names the run and ``--also LABEL=RUN_DIR`` (repeatable) draws other runs' series of the
 same tags into the same panels, e.g. an ablation's teacher against the proposed one; the CSV then
-has one row per iteration and a ``<label>:<tag>`` column per run and series.
+has one row per iteration and a ``<label>:<tag>`` column per run and series. ``--also LABEL=FILE.csv``
+reads run LABEL's series back from such a CSV (a run whose events are gone, e.g. its parts deleted).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import csv
 import sys
 from pathlib import Path
 
-from robot_rl.training.curves import load_scalars
+from robot_rl.training.curves import load_curve_csv, load_scalars
 
 DEFAULT_TAGS = ("Train/mean_reward", "Train/mean_episode_length", "Episode_Reward/clf", "Episode/distance_m",
                 "Episode/success_rate", "Reference/V")
@@ -31,14 +32,17 @@ def main(argv=None) -> int:
     p.add_argument("--title", default="")
     p.add_argument("--csv-all", action="store_true", help="every scalar in the CSV, not only the plotted ones")
     p.add_argument("--label", default="", help="the run's name in the legend (with --also)")
-    p.add_argument("--also", nargs="*", default=[], metavar="LABEL=RUN_DIR", help="other runs drawn in the same panels")
+    p.add_argument("--also", nargs="*", default=[], metavar="LABEL=RUN_DIR", help="other runs drawn in the same panels (RUN_DIR or a CSV this script wrote)")
     args = p.parse_args(argv)
     others = []
     for item in args.also:
-        label, eq, run_dir = item.partition("=")
+        label, eq, run_dir = item.rpartition("=")  # the last "=": a label may hold one ("fixed T = 0.4")
         if not eq or not label or not run_dir:
             p.error(f"--also takes LABEL=RUN_DIR, got '{item}'")
-        others.append((label, load_scalars(run_dir)))
+        try:
+            others.append((label, load_curve_csv(run_dir, label) if run_dir.endswith(".csv") else load_scalars(run_dir)))
+        except (FileNotFoundError, ValueError) as e:
+            p.error(str(e))
     import matplotlib
 
     matplotlib.use("Agg")

@@ -69,3 +69,29 @@ def test_plot_training_draws_two_runs_into_one_figure(tmp_path):
     assert rows[1:] == [f"{step},0.25,0.75" for step in range(5)]
     with pytest.raises(SystemExit):
         plot.main([str(tmp_path / "a"), "--also", "no-label", "--out", str(out)])
+
+
+def test_plot_training_reads_a_run_back_from_its_csv(tmp_path):
+    """``--also LABEL=FILE.csv``: a run whose events are gone is redrawn from the CSV a figure left."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    for name, value in (("a", 0.25), ("b", 0.75)):
+        with SummaryWriter(log_dir=str(tmp_path / name)) as writer:
+            for step in range(0, 10, 2 if name == "a" else 3):  # different iterations: empty cells
+                writer.add_scalar("Train/mean_reward", value * step, step)
+    plot = _script("plot_training")
+    first = tmp_path / "first.png"
+    assert plot.main([str(tmp_path / "a"), "--label", "A", "--also", f"B (old)={tmp_path / 'b'}",
+                      "--out", str(first), "--tags", "Train/mean_reward"]) == 0
+    (tmp_path / "b").rename(tmp_path / "b_gone")
+    again = tmp_path / "again.png"
+    assert plot.main([str(tmp_path / "a"), "--label", "A", "--also", f"B (old)={first.with_suffix('.csv')}",
+                      "--out", str(again), "--tags", "Train/mean_reward"]) == 0
+    assert again.with_suffix(".csv").read_text() == first.with_suffix(".csv").read_text()
+    from robot_rl.training.curves import load_curve_csv
+
+    assert load_curve_csv(first.with_suffix(".csv"), "B (old)") == {"Train/mean_reward": [(0, 0.0), (3, 2.25), (6, 4.5), (9, 6.75)]}
+    with pytest.raises(ValueError, match=r"its runs: \['A', 'B \(old\)'\]"):
+        load_curve_csv(first.with_suffix(".csv"), "C")
+    with pytest.raises(SystemExit):  # a wrong label is a usage error that names the CSV's runs
+        plot.main([str(tmp_path / "a"), "--also", f"C={first.with_suffix('.csv')}", "--out", str(again)])

@@ -40,6 +40,33 @@ def load_scalars(run_dir: str | Path) -> dict[str, list[tuple[int, float]]]:
     return {tag: sorted(values.items()) for tag, values in series.items()}
 
 
+def load_curve_csv(path: str | Path, label: str) -> dict[str, list[tuple[int, float]]]:
+    """One run's series from a wide CSV that ``scripts/plot_training.py --also`` wrote.
+
+    That CSV has a ``step`` column and one ``<label>:<tag>`` column per run and series, so a figure
+    can be redrawn against a run whose events are no longer at hand (its parts deleted). Returns
+    tag -> [(iteration, value)] like :func:`load_scalars`; empty cells are skipped.
+    """
+    import csv
+
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        header = reader.fieldnames or []
+        if "step" not in header:
+            raise ValueError(f"{path} has no 'step' column: not a CSV written by plot_training.py --also")
+        prefix = f"{label}:"
+        columns = {name: name[len(prefix):] for name in header if name.startswith(prefix)}
+        if not columns:
+            labels = sorted({name.rsplit(":", 1)[0] for name in header if ":" in name})
+            raise ValueError(f"{path} has no columns of run '{label}'; its runs: {labels}")
+        series: dict[str, list[tuple[int, float]]] = {tag: [] for tag in columns.values()}
+        for row in reader:
+            for name, tag in columns.items():
+                if row[name] != "":
+                    series[tag].append((int(row["step"]), float(row[name])))
+    return series
+
+
 def recent_mean(run_dir: str | Path, tag: str, window: int) -> float | None:
     """Mean of ``tag`` over the last ``window`` logged iterations of the run; None when never logged."""
     if window < 1:
