@@ -269,6 +269,9 @@ PY
       fi
     done
     cat "$OUT/teacher_rollout.txt"
+  elif [ -n "$teacher_ckpt" ] && [ "$teacher_open" = True ]; then
+    # said, not silent: the fourteenth session's short call came back without the rollout and without a word
+    echo "teacher rollout skipped: $(left) s of the call left, it needs $((2 * diag_timeout + 30)) (2 x DIAG_TIMEOUT_S + 30)"
   fi
   last=$(python -c "import json,sys; m=json.load(open('$folder/pipeline.json'))['stages']; \
 print(next((m[s]['final_checkpoint'] for s in ('finetune','distill') if m.get(s,{}).get('status')=='done'), ''))")

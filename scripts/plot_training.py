@@ -77,10 +77,11 @@ def main(argv=None) -> int:
     rows = (len(chosen) + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
     for ax, tag in zip(axes.flat, chosen):
-        for label, run in runs:
+        for i, (label, run) in enumerate(runs):
             if tag in run:
                 steps, values = zip(*run[tag])
-                ax.plot(steps, values, lw=1.2, label=label if others else None)
+                # the run the figure is about on top: the others are its background
+                ax.plot(steps, values, lw=1.2, label=label if others else None, zorder=3 if i == 0 else 2)
         ax.set_title(tag, fontsize=9)
         ax.set_xlabel("iteration")
         ax.grid(alpha=0.3)

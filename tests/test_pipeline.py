@@ -301,3 +301,35 @@ def test_cli_checks_the_completion_bar():
         cmd_pipeline(["teacher.min_completion=most"])
     with pytest.raises(ConfigError, match="completion_window is a number of iterations"):
         cmd_pipeline(["completion_window=0"])
+
+
+def test_a_moved_pipeline_resumes_from_its_own_checkpoints(tmp_path):
+    """Paths in pipeline.json are absolute; a pipeline unpacked elsewhere (the GPU machine's
+    /root/pl copied to a workstation) continues its open stage instead of training it from scratch,
+    and one whose checkpoints are gone says so."""
+    import shutil
+
+    import pytest
+
+    from robot_rl.config import ConfigError
+
+    folder = run_pipeline(PipelineCfg(root=str(tmp_path / "gpu"), common=COMMON,
+                                      stage_overrides={"teacher": ["agent.max_iterations=2", "max_time_s=0.001"]}))
+    old = json.loads((folder / "pipeline.json").read_text())["stages"]["teacher"]
+    assert old["status"] == "stopped" and old["iterations"] == 1  # its time ran out after one, left open
+    moved = tmp_path / "workstation" / folder.name
+    shutil.copytree(folder, moved)
+    shutil.rmtree(tmp_path / "gpu")
+    run_pipeline(PipelineCfg(resume=str(moved), common=COMMON, stage_overrides={"teacher": ["agent.max_iterations=2"]}))
+    teacher = json.loads((moved / "pipeline.json").read_text())["stages"]["teacher"]
+    assert teacher["run_dir"].startswith(str(moved.resolve()))
+    assert teacher["status"] == "done" and teacher["iterations"] == 2
+    assert [s["iterations"] for s in teacher["sessions"]] == [[0, 1], [1, 2]]  # resumed, not restarted
+    # checkpoints deleted: an error that says what is missing, not a silent fresh start
+    for ckpt in Path(teacher["run_dir"]).glob("model_*.pt"):
+        ckpt.unlink()
+    manifest = json.loads((moved / "pipeline.json").read_text())
+    manifest["stages"]["teacher"]["status"] = "stopped"
+    (moved / "pipeline.json").write_text(json.dumps(manifest))
+    with pytest.raises(ConfigError, match="recorded the checkpoint .* which is not there"):
+        run_pipeline(PipelineCfg(resume=str(moved), common=COMMON))

@@ -103,9 +103,39 @@ class PipelineCfg:
 class Manifest:
     """``pipeline.json``: per-stage run folder, start checkpoint and status; written atomically."""
 
+    PATH_KEYS = ("run_dir", "final_checkpoint", "start_checkpoint", "from_student", "from_teacher")
+    """Entry fields that hold absolute paths inside the pipeline folder."""
+
     def __init__(self, folder: Path):
         self.path = folder / "pipeline.json"
         self.data = json.loads(self.path.read_text()) if self.path.exists() else {"stages": {}}
+        self._reroot(folder)
+
+    def _reroot(self, folder: Path) -> None:
+        """Point the recorded paths into ``folder`` when the pipeline was moved since they were written.
+
+        Stage paths are recorded absolute. A pipeline trained in /root/pl on the GPU machine and
+        resumed from another folder (a copy unpacked elsewhere, another machine) would otherwise find
+        no checkpoint under the old paths and train its open stage again from scratch. A path that
+        does not exist but holds the pipeline folder's name is re-rooted under ``folder``.
+        """
+        folder = folder.resolve()
+        moved_from = None
+        for entry in [*self.data["stages"].values(), *self.data.get("superseded", [])]:
+            for key in self.PATH_KEYS:
+                value = entry.get(key)
+                if not value or Path(value).exists():
+                    continue
+                parts = Path(value).parts
+                if folder.name not in parts:
+                    continue
+                at = len(parts) - 1 - parts[::-1].index(folder.name)  # the last component so named
+                candidate = folder.joinpath(*parts[at + 1:])
+                if candidate.exists():
+                    entry[key] = str(candidate)
+                    moved_from = Path(*parts[:at + 1])
+        if moved_from is not None:
+            log.info("pipeline moved from %s to %s: its recorded paths now point here", moved_from, folder)
 
     def stage(self, name: str) -> dict:
         return self.data["stages"].setdefault(name, {"status": "pending"})
@@ -250,6 +280,11 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
             log.info("stage %s already done (%s)", stage, entry["run_dir"])
             continue
         extra: list[str] = []
+        recorded = entry.get("final_checkpoint")
+        if recorded and not Path(recorded).exists() and latest_checkpoint(entry.get("run_dir") or recorded) is None:
+            # starting the stage again would throw its training away without a word
+            raise ConfigError(f"stage {stage} of {folder} recorded the checkpoint {recorded}, which is not there "
+                              f"(nor under the pipeline folder): restore that run folder, or start a new pipeline")
         if entry.get("run_dir") and latest_checkpoint(entry["run_dir"]) is not None:
             extra.append(f"resume={entry['run_dir']}")
         elif stage == "distill":
