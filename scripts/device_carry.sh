@@ -40,4 +40,11 @@ else
   for p in .device/run .device/warp_cache.tgz; do [ -e "$p" ] && work+=("$p"); done
   report "work call" "${work[@]}"
 fi
+if [ "$over" = 1 ]; then
+  # what to move aside for the bootstrap calls (e.g. `mv policies runs /work/aside/`, back before committing)
+  echo "largest top-level folders of the tree (MB):"
+  { (git ls-files -z; git ls-files -z --others --exclude-standard) | sort -zu | xargs -0 stat -c '%s %n' 2>/dev/null || true; } \
+    | awk -v o=$per_file '{split($2, p, "/"); top = (p[2] == "" ? "." : p[1]); s[top] += $1 + o} END {for (t in s) printf "%8.1f  %s\n", s[t] / 1e6, t}' \
+    | sort -rn | head -n 4
+fi
 exit $over

@@ -145,6 +145,8 @@ def test_the_carry_check_counts_the_tree_on_disk_and_each_calls_paths(tmp_path):
     assert over.returncode == 1
     assert "OVER by" in lines[0] and lines[0].startswith("call 1")  # 6 + 60 MiB > 64 MiB
     assert lines[1].endswith(": ok") and lines[2].endswith(": ok")
+    # and it names what to move aside, the largest folder first (6 MiB + 1 kB of packing)
+    assert lines[3].startswith("largest top-level folders") and lines[4].split() == ["6.3", "policies"]
     shutil.move(repo / "policies", tmp_path / "aside")  # a tracked folder moved aside is not carried
     assert _run("scripts/device_carry.sh", repo).returncode == 0
     one = subprocess.run(["bash", "scripts/device_carry.sh", ".device/s1", ".device/s2"], cwd=repo,
