@@ -17,9 +17,12 @@ limit=$(( 64 * 1024 * 1024 ))
 # (a 512-byte header, the content padded to 512). Without it the ninth session's work call counted
 # 100 kB under the limit and was refused.
 per_file=1024
-# stat, not du: a tracked file moved aside is not on disk and is not carried
-tree=$( { (git ls-files -z; git ls-files -z --others --exclude-standard) | sort -zu \
-  | xargs -0 stat -c %s 2>/dev/null || true; } | awk -v o=$per_file '{s += $1 + o} END {print s + 0}')
+# the tree's files as a call sends them: "<size> <path>" per file. stat, not du: a tracked file
+# moved aside is not on disk and is not carried
+tree_files() {
+  { (git ls-files -z; git ls-files -z --others --exclude-standard) | sort -zu | xargs -0 stat -c '%s %n' 2>/dev/null || true; }
+}
+tree=$(tree_files | awk -v o=$per_file '{s += $1 + o} END {print s + 0}')
 bytes() { find "$@" -type f -printf '%s\n' 2>/dev/null | awk -v o=$per_file '{s += $1 + o} END {print s + 0}'; }
 over=0
 report() {  # report <label> <paths...>
@@ -43,8 +46,7 @@ fi
 if [ "$over" = 1 ]; then
   # what to move aside for the bootstrap calls (e.g. `mv policies runs /work/aside/`, back before committing)
   echo "largest top-level folders of the tree (MB):"
-  { (git ls-files -z; git ls-files -z --others --exclude-standard) | sort -zu | xargs -0 stat -c '%s %n' 2>/dev/null || true; } \
-    | awk -v o=$per_file '{split($2, p, "/"); top = (p[2] == "" ? "." : p[1]); s[top] += $1 + o} END {for (t in s) printf "%8.1f  %s\n", s[t] / 1e6, t}' \
+  tree_files | awk -v o=$per_file '{split($2, p, "/"); top = (p[2] == "" ? "." : p[1]); s[top] += $1 + o} END {for (t in s) printf "%8.1f  %s\n", s[t] / 1e6, t}' \
     | sort -rn | head -n 4
 fi
 exit $over

@@ -280,12 +280,13 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
             log.info("stage %s already done (%s)", stage, entry["run_dir"])
             continue
         extra: list[str] = []
+        own_checkpoint = latest_checkpoint(entry["run_dir"]) if entry.get("run_dir") else None
         recorded = entry.get("final_checkpoint")
-        if recorded and not Path(recorded).exists() and latest_checkpoint(entry.get("run_dir") or recorded) is None:
+        if recorded and own_checkpoint is None and not Path(recorded).exists():
             # starting the stage again would throw its training away without a word
             raise ConfigError(f"stage {stage} of {folder} recorded the checkpoint {recorded}, which is not there "
                               f"(nor under the pipeline folder): restore that run folder, or start a new pipeline")
-        if entry.get("run_dir") and latest_checkpoint(entry["run_dir"]) is not None:
+        if own_checkpoint is not None:
             extra.append(f"resume={entry['run_dir']}")
         elif stage == "distill":
             teacher = latest_checkpoint(manifest.stage("teacher")["run_dir"])
@@ -300,7 +301,7 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
             entry["from_student"] = str(student)
             entry["from_teacher"] = str(teacher)
         budget = cfg.stage_budget_s.get(stage)
-        if budget is not None and budget <= 0 and entry.get("run_dir") and latest_checkpoint(entry["run_dir"]):
+        if budget is not None and budget <= 0 and own_checkpoint is not None:
             # a spent budget closes a stage that has a checkpoint without building its env again
             _record_final(entry, entry["run_dir"])
             why = completion_gate(cfg, stage, entry)
