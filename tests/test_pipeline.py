@@ -303,6 +303,29 @@ def test_cli_checks_the_completion_bar():
         cmd_pipeline(["completion_window=0"])
 
 
+def test_a_copied_pipeline_trains_in_the_copy_while_the_original_is_still_there(tmp_path):
+    """The fifteenth session resumed a copy of a pipeline in a second work folder on a warm GPU
+    machine that still held the original: the copy's recorded paths existed, so the stage trained
+    on in the original and the copy recorded a checkpoint it did not hold. The copy must train in
+    itself and leave the original as it was."""
+    import shutil
+
+    folder = run_pipeline(PipelineCfg(root=str(tmp_path / "first"), common=COMMON,
+                                      stage_overrides={"teacher": ["agent.max_iterations=2", "max_time_s=0.001"]}))
+    original_manifest = (folder / "pipeline.json").read_text()
+    original_files = sorted(p.relative_to(folder) for p in folder.rglob("*") if p.is_file())
+    copy = tmp_path / "second" / folder.name
+    shutil.copytree(folder, copy)
+    run_pipeline(PipelineCfg(resume=str(copy), common=COMMON, stage_overrides={"teacher": ["agent.max_iterations=2"]}))
+    teacher = json.loads((copy / "pipeline.json").read_text())["stages"]["teacher"]
+    assert teacher["status"] == "done" and teacher["iterations"] == 2
+    for key in ("run_dir", "final_checkpoint"):
+        assert teacher[key].startswith(str(copy.resolve())), (key, teacher[key])
+    assert Path(teacher["final_checkpoint"]).exists()
+    assert (folder / "pipeline.json").read_text() == original_manifest  # the original untouched
+    assert sorted(p.relative_to(folder) for p in folder.rglob("*") if p.is_file()) == original_files
+
+
 def test_a_moved_pipeline_resumes_from_its_own_checkpoints(tmp_path):
     """Paths in pipeline.json are absolute; a pipeline unpacked elsewhere (the GPU machine's
     /root/pl copied to a workstation) continues its open stage instead of training it from scratch,

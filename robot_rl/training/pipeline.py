@@ -116,15 +116,19 @@ class Manifest:
 
         Stage paths are recorded absolute. A pipeline trained in /root/pl on the GPU machine and
         resumed from another folder (a copy unpacked elsewhere, another machine) would otherwise find
-        no checkpoint under the old paths and train its open stage again from scratch. A path that
-        does not exist but holds the pipeline folder's name is re-rooted under ``folder``.
+        no checkpoint under the old paths and train its open stage again from scratch. A path
+        outside ``folder`` that holds the pipeline folder's name is re-rooted under ``folder`` when
+        its counterpart there exists, whether or not the old path still exists: a copy resumed on a
+        machine that still holds the original (the fifteenth session's warm GPU machine, a second
+        work folder) would otherwise train on in the original, and the copy would record
+        checkpoints that are not in it.
         """
         folder = folder.resolve()
         moved_from = None
         for entry in [*self.data["stages"].values(), *self.data.get("superseded", [])]:
             for key in self.PATH_KEYS:
                 value = entry.get(key)
-                if not value or Path(value).exists():
+                if not value or Path(value).resolve().is_relative_to(folder):
                     continue
                 parts = Path(value).parts
                 if folder.name not in parts:
