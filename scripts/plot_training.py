@@ -8,7 +8,8 @@ a substring of. With none given a default set is plotted. ``--csv-all`` writes e
 ``--label`` names the run and ``--also LABEL=RUN_DIR`` (repeatable) draws other runs' series of the
 same tags into the same panels, e.g. an ablation's teacher against the proposed one; the CSV then
 has one row per iteration and a ``<label>:<tag>`` column per run and series. ``--also LABEL=FILE.csv``
-reads run LABEL's series back from such a CSV (a run whose events are gone, e.g. its parts deleted).
+reads run LABEL's series back from such a CSV, or all of a one-run figure's CSV (tag,step,value), for a
+run whose events are gone (e.g. its parts deleted).
 """
 
 from __future__ import annotations

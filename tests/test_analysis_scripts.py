@@ -95,3 +95,30 @@ def test_plot_training_reads_a_run_back_from_its_csv(tmp_path):
         load_curve_csv(first.with_suffix(".csv"), "C")
     with pytest.raises(SystemExit):  # a wrong label is a usage error that names the CSV's runs
         plot.main([str(tmp_path / "a"), "--also", f"C={first.with_suffix('.csv')}", "--out", str(again)])
+
+
+def test_a_one_run_figure_csv_is_read_back_as_that_run(tmp_path):
+    """A figure of one run writes a long CSV (tag,step,value); ``--also LABEL=FILE.csv`` draws it
+    under LABEL (the fifteenth session drew the no-momentum finetune against the proposed one's
+    ninth-session CSV, whose events are gone)."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    with SummaryWriter(log_dir=str(tmp_path / "old")) as writer:
+        for step in range(4):
+            writer.add_scalar("Train/mean_reward", 2.0 * step, step)
+            writer.add_scalar("Episode/distance_m", 0.5 + step, step)
+    plot = _script("plot_training")
+    single = tmp_path / "single.png"
+    assert plot.main([str(tmp_path / "old"), "--out", str(single), "--tags", "Train/mean_reward", "Episode/distance_m"]) == 0
+    assert single.with_suffix(".csv").read_text().splitlines()[0] == "tag,step,value"
+    from robot_rl.training.curves import load_curve_csv
+
+    assert load_curve_csv(single.with_suffix(".csv"), "anything") == {
+        "Train/mean_reward": [(0, 0.0), (1, 2.0), (2, 4.0), (3, 6.0)],
+        "Episode/distance_m": [(0, 0.5), (1, 1.5), (2, 2.5), (3, 3.5)]}
+    with SummaryWriter(log_dir=str(tmp_path / "new")) as writer:
+        writer.add_scalar("Train/mean_reward", 1.0, 0)
+    both = tmp_path / "both.png"
+    assert plot.main([str(tmp_path / "new"), "--label", "new", "--also", f"old={single.with_suffix('.csv')}",
+                      "--out", str(both), "--tags", "Train/mean_reward"]) == 0
+    assert "old:Train/mean_reward" in both.with_suffix(".csv").read_text().splitlines()[0]

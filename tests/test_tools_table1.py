@@ -77,3 +77,24 @@ def test_bad_inputs_say_what_to_do(tmp_path):
         read_column("proposed", str(tmp_path / "missing.json"))
     with pytest.raises(SystemExit):
         main([f"proposed={full}", f"proposed={full}"])
+
+
+def test_a_checkpoint_newer_than_the_record_beside_it_is_flagged(tmp_path, capsys):
+    """The fifteenth session's no-momentum checkpoint 1005 was trained in a folder whose
+    pipeline.json still ended the finetune at 622 iterations: the evaluation notes it and the table
+    prints the warning instead of passing the stale count off as the column's training."""
+    from robot_rl.tools.evaluate import manifest_behind_checkpoint
+
+    manifest = {"stages": {"finetune": {"run_dir": "/root/pl/x/finetune/2026-12-17_08-50-53", "iterations": 622}}}
+    ckpt = tmp_path / "x" / "finetune" / "2026-12-17_08-50-53" / "model_1005.pt"
+    behind = manifest_behind_checkpoint(manifest, ckpt, 1005)
+    assert behind and "622 iterations" in behind and "iteration 1005" in behind
+    assert manifest_behind_checkpoint(manifest, ckpt.with_name("model_621.pt"), 621) is None  # the recorded last one
+    assert manifest_behind_checkpoint(manifest, tmp_path / "x" / "finetune" / "other" / "model_1005.pt", 1005) is None
+    assert manifest_behind_checkpoint(None, ckpt, 1005) is None
+    proposed = _results(tmp_path / "p.json", "proposed", RATES, _pipeline(1000, 3000))
+    stale = dict(_pipeline(1000, 622), record_behind=behind)
+    ablation = _results(tmp_path / "m.json", "no_momentum", {r: 1.0 for r in ROWS}, stale)
+    main([f"proposed={proposed}", f"no_momentum={ablation}"])
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("- **fixed u_des = 0**"))
+    assert "warning: the pipeline record beside it ends the finetune stage at 622 iterations" in line

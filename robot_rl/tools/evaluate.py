@@ -290,6 +290,28 @@ def plot_tracking(trace: dict[str, list[float]], title: str, path: Path) -> Path
     return path
 
 
+def manifest_behind_checkpoint(manifest: dict | None, checkpoint: str | Path, iteration: int | None) -> str | None:
+    """Why the pipeline record beside ``checkpoint`` does not describe it, or None when it does.
+
+    The evaluation's provenance is the ``pipeline.json`` found above the checkpoint. A checkpoint
+    written by a later session that recorded itself elsewhere (the fifteenth session: a copy of the
+    pipeline trained on in the original's folder) is newer than that record, which would then
+    understate its training; the table says so instead of printing the stale iteration count.
+    """
+    if not manifest or iteration is None:
+        return None
+    ckpt = Path(checkpoint)
+    stage, run = ckpt.parent.parent.name, ckpt.parent.name
+    entry = manifest.get("stages", {}).get(stage)
+    if not entry or Path(entry.get("run_dir") or "").name != run:
+        return None
+    recorded = entry.get("iterations")
+    if isinstance(recorded, int) and iteration + 1 > recorded:
+        return (f"the pipeline record beside it ends the {stage} stage at {recorded} iterations, before this "
+                f"checkpoint (iteration {iteration}): its training is not all recorded")
+    return None
+
+
 def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[EvalCase], out_dir: str | Path,
              num_envs: int | None = None, device: str = "auto", lin_vel_x: float = 0.6, max_time_s: float = 60.0,
              randomization: bool = True, seed: int = 0, plots: bool = True,
@@ -308,6 +330,10 @@ def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[Eval
         manifest = manifest_of(loaded.checkpoint)
         provenance_of[label] = {"checkpoint": str(loaded.checkpoint), "iteration": loaded.iteration,
                                 "pipeline_stages": manifest["stages"] if manifest else None}
+        behind = manifest_behind_checkpoint(manifest, loaded.checkpoint, loaded.iteration)
+        if behind:
+            log.warning("%s: %s", label, behind)
+            provenance_of[label]["record_behind"] = behind
         for case in cases:
             res = evaluate_case(loaded, case, num_envs, dev, lin_vel_x=lin_vel_x, max_time_s=max_time_s,
                                 randomization=randomization, seed=seed)

@@ -97,6 +97,8 @@ def read_column(name: str, spec: str) -> Column:
     stages = prov.get("pipeline_stages")
     if stages:
         col.trained = [_stage_phrase(s, stages[s]) for s in ("teacher", "distill", "finetune") if s in stages]
+        if prov.get("record_behind"):
+            col.trained.append(f"warning: {prov['record_behind']}")
         col.ppo_iterations = sum(int(stages[s].get("iterations", 0)) for s in PPO_STAGES if s in stages)
     elif prov:
         col.trained = [f"checkpoint {prov.get('checkpoint', '?')} at iteration {prov.get('iteration', '?')}"]

@@ -41,10 +41,12 @@ def load_scalars(run_dir: str | Path) -> dict[str, list[tuple[int, float]]]:
 
 
 def load_curve_csv(path: str | Path, label: str) -> dict[str, list[tuple[int, float]]]:
-    """One run's series from a wide CSV that ``scripts/plot_training.py --also`` wrote.
+    """One run's series from a CSV that ``scripts/plot_training.py`` wrote.
 
-    That CSV has a ``step`` column and one ``<label>:<tag>`` column per run and series, so a figure
-    can be redrawn against a run whose events are no longer at hand (its parts deleted). Returns
+    A figure of several runs (``--also``) writes a wide CSV: a ``step`` column and one
+    ``<label>:<tag>`` column per run and series; ``label`` picks the run. A figure of one run writes
+    a long CSV (``tag,step,value``), which is that run whatever ``label`` is. Either way a figure can
+    be redrawn against a run whose events are no longer at hand (its parts deleted). Returns
     tag -> [(iteration, value)] like :func:`load_scalars`; empty cells are skipped.
     """
     import csv
@@ -52,6 +54,12 @@ def load_curve_csv(path: str | Path, label: str) -> dict[str, list[tuple[int, fl
     with open(path, newline="") as f:
         reader = csv.DictReader(f)
         header = reader.fieldnames or []
+        if header == ["tag", "step", "value"]:  # one run's figure
+            long: dict[str, list[tuple[int, float]]] = {}
+            for row in reader:
+                if row["value"] != "":
+                    long.setdefault(row["tag"], []).append((int(row["step"]), float(row["value"])))
+            return long
         if "step" not in header:
             raise ValueError(f"{path} has no 'step' column: not a CSV written by plot_training.py --also")
         prefix = f"{label}:"
