@@ -28,6 +28,7 @@ each is printed, and any above ``--atol`` (default 1e-5) times the largest eager
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import logging
 import shutil
@@ -137,6 +138,14 @@ def _check_inputs(policy, env: ManagerBasedRLEnv, num_random: int, seed: int) ->
     return torch.cat([real, rand.float()], dim=0)
 
 
+def onnx_module(policy: torch.nn.Module) -> torch.nn.Module:
+    """rsl-rl's ONNX-ready copy of the actor: ``as_onnx(verbose=...)`` up to rsl-rl-lib 5.5.1 (the
+    GPU machine's), ``as_onnx()`` from 5.5.2, which dropped the argument."""
+    if "verbose" in inspect.signature(policy.as_onnx).parameters:
+        return policy.as_onnx(verbose=False)
+    return policy.as_onnx()
+
+
 def export_policy(checkpoint: str | Path, out_dir: str | Path | None = None, atol: float = 1e-5,
                   num_random: int = 256, seed: int = 0, overrides: Sequence[str] = ()) -> ExportResult:
     """Export a checkpoint's actor/student (CPU, float32) and check it; see the module docstring."""
@@ -158,7 +167,7 @@ def export_policy(checkpoint: str | Path, out_dir: str | Path | None = None, ato
     files = {"torchscript": out_dir / "policy.pt", "onnx": out_dir / "policy.onnx", "layout": out_dir / "policy.json"}
     scripted = torch.jit.script(policy.as_jit())
     scripted.save(str(files["torchscript"]))
-    onnx_model = policy.as_onnx(verbose=False).eval()
+    onnx_model = onnx_module(policy).eval()
     dummy = torch.zeros(2, layout["obs_dim"])
     torch.onnx.export(onnx_model, (dummy,), str(files["onnx"]), input_names=onnx_model.input_names,
                       output_names=onnx_model.output_names, opset_version=18, external_data=False,
