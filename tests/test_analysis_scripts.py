@@ -122,3 +122,13 @@ def test_a_one_run_figure_csv_is_read_back_as_that_run(tmp_path):
     assert plot.main([str(tmp_path / "new"), "--label", "new", "--also", f"old={single.with_suffix('.csv')}",
                       "--out", str(both), "--tags", "Train/mean_reward"]) == 0
     assert "old:Train/mean_reward" in both.with_suffix(".csv").read_text().splitlines()[0]
+
+
+def test_warp_and_plain_mujoco_agree_step_by_step_to_rounding():
+    """scripts/compare_warp_mujoco.py: on the supported MuJoCo (4.0) MuJoCo-Warp stays within ten
+    times what a float32-sized start offset moves plain MuJoCo by (4.1 was 1e3 times off at step 0)."""
+    rows = _script("compare_warp_mujoco").compare(steps=2)
+    assert [r["step"] for r in rows] == [0, 1]
+    for r in rows:
+        assert 0 < r["c_vs_perturbed_c"] < 1e-4 and r["ncon_c"] > 0
+        assert r["warp_vs_c"] < 10 * r["c_vs_perturbed_c"], r
