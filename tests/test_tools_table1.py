@@ -83,7 +83,7 @@ def test_a_checkpoint_newer_than_the_record_beside_it_is_flagged(tmp_path, capsy
     """The fifteenth session's no-momentum checkpoint 1005 was trained in a folder whose
     pipeline.json still ended the finetune at 622 iterations: the evaluation notes it and the table
     prints the warning instead of passing the stale count off as the column's training."""
-    from robot_rl.tools.evaluate import manifest_behind_checkpoint
+    from robot_rl.training.pipeline import manifest_behind_checkpoint
 
     manifest = {"stages": {"finetune": {"run_dir": "/root/pl/x/finetune/2026-12-17_08-50-53", "iterations": 622}}}
     ckpt = tmp_path / "x" / "finetune" / "2026-12-17_08-50-53" / "model_1005.pt"

@@ -44,7 +44,7 @@ from robot_rl.tools.loading import (
     parse_terrain,
 )
 from robot_rl.tools.reference_view import COM_X, SWING_X, reference_signals
-from robot_rl.training.pipeline import manifest_of, provenance
+from robot_rl.training.pipeline import manifest_behind_checkpoint, manifest_of, provenance
 
 log = logging.getLogger(__name__)
 
@@ -288,28 +288,6 @@ def plot_tracking(trace: dict[str, list[float]], title: str, path: Path) -> Path
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
-
-
-def manifest_behind_checkpoint(manifest: dict | None, checkpoint: str | Path, iteration: int | None) -> str | None:
-    """Why the pipeline record beside ``checkpoint`` does not describe it, or None when it does.
-
-    The evaluation's provenance is the ``pipeline.json`` found above the checkpoint. A checkpoint
-    written by a later session that recorded itself elsewhere (the fifteenth session: a copy of the
-    pipeline trained on in the original's folder) is newer than that record, which would then
-    understate its training; the table says so instead of printing the stale iteration count.
-    """
-    if not manifest or iteration is None:
-        return None
-    ckpt = Path(checkpoint)
-    stage, run = ckpt.parent.parent.name, ckpt.parent.name
-    entry = manifest.get("stages", {}).get(stage)
-    if not entry or Path(entry.get("run_dir") or "").name != run:
-        return None
-    recorded = entry.get("iterations")
-    if isinstance(recorded, int) and iteration + 1 > recorded:
-        return (f"the pipeline record beside it ends the {stage} stage at {recorded} iterations, before this "
-                f"checkpoint (iteration {iteration}): its training is not all recorded")
-    return None
 
 
 def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[EvalCase], out_dir: str | Path,

@@ -210,6 +210,28 @@ def manifest_of(path: str | os.PathLike) -> dict | None:
     return None
 
 
+def manifest_behind_checkpoint(manifest: dict | None, checkpoint: str | os.PathLike, iteration: int | None) -> str | None:
+    """Why the pipeline record beside ``checkpoint`` does not describe it, or None when it does.
+
+    The evaluation's provenance is the ``pipeline.json`` found above the checkpoint. A checkpoint
+    written by a later session that recorded itself elsewhere (the fifteenth session: a copy of the
+    pipeline trained on in the original's folder) is newer than that record, which would then
+    understate its training; the table says so instead of printing the stale iteration count.
+    """
+    if not manifest or iteration is None:
+        return None
+    ckpt = Path(checkpoint)
+    stage, run = ckpt.parent.parent.name, ckpt.parent.name
+    entry = manifest.get("stages", {}).get(stage)
+    if not entry or Path(entry.get("run_dir") or "").name != run:
+        return None
+    recorded = entry.get("iterations")
+    if isinstance(recorded, int) and iteration + 1 > recorded:
+        return (f"the pipeline record beside it ends the {stage} stage at {recorded} iterations, before this "
+                f"checkpoint (iteration {iteration}): its training is not all recorded")
+    return None
+
+
 def reopen_stage(manifest: Manifest, stage: str) -> None:
     """Mark ``stage`` open again and set aside the stages after it (see ``PipelineCfg.reopen``)."""
     if stage not in STAGES:
