@@ -49,7 +49,7 @@ def cmd_train(args: list[str]) -> int:
 
 
 def cmd_pipeline(args: list[str]) -> int:
-    """``robot-rl pipeline [variant=...] [root=...] [resume=<folder> [reopen=<stage>]] [<stage>.budget_s=<s>] [<stage>.min_completion=<0..1>] [teacher.k=v] [distill.k=v] [finetune.k=v] [k=v]``."""
+    """``robot-rl pipeline [variant=...] [root=...] [resume=<folder> [reopen=<stage>]] [<stage>.budget_s=<s>] [<stage>.min_completion=<0..1>] [seed=<n>] [teacher.k=v] [distill.k=v] [finetune.k=v] [k=v]``."""
     from robot_rl.training.pipeline import STAGES, PipelineCfg, run_pipeline
 
     _, overrides = _split_args(args)
@@ -81,6 +81,11 @@ def cmd_pipeline(args: list[str]) -> int:
                 raise ConfigError(f"{key} is a share of episodes that finished their course, in [0, 1]; "
                                   f"got '{value}'")
             cfg.stage_min_completion[head] = share
+        elif key == "seed":
+            try:
+                cfg.seed = int(value)
+            except ValueError:
+                raise ConfigError(f"seed must be an integer, got '{value}'") from None
         elif key == "completion_window":
             if not value.isdigit() or int(value) < 1:
                 raise ConfigError(f"completion_window is a number of iterations >= 1, got '{value}'")

@@ -29,7 +29,8 @@
 # worlds (256) for DIAG_S simulated seconds (12), killed after DIAG_TIMEOUT_S (120)),
 # pipeline.tar.part.* (a gzip-compressed tar: pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
-# EXTRA_OVERRIDES="k=v ...": continue adds them to the run's own flags (e.g. a learner the bench picked).
+# EXTRA_OVERRIDES="k=v ...": start, continue and train add them to the run's own flags (e.g. a learner the bench
+# picked; a second seed: start with EXTRA_OVERRIDES="seed=1", which the pipeline records for its later stages).
 # ROBOT_RL_COMMIT=<hash>: the commit pipeline.json records per session (the device's tree has no git).
 # REOPEN=<stage>: continue trains that closed stage on (its later stages start again from it).
 # TEACHER_MIN_COMPLETION=<0..1> (default 0.8; empty: off): continue's budget closes an open teacher
@@ -207,7 +208,7 @@ elif [ "$PHASE" = start ]; then
   [ -n "${SKIP_TRAIN:-}" ] && { cp $W/gpu_check.log "$OUT/" 2>/dev/null; return_warp_cache; exit 0; }
   train_s=$(( $(left) - 75 ))
   echo "teacher: $train_s s"
-  python -m robot_rl pipeline root=$PL_ROOT variant=$VARIANT env.num_envs=$NUM_ENVS $best \
+  python -m robot_rl pipeline root=$PL_ROOT variant=$VARIANT env.num_envs=$NUM_ENVS $best ${EXTRA_OVERRIDES:-} \
     teacher.max_time_s=$train_s teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \
     > $W/train.log 2>&1 || rc=$?
   folder=$(ls -d $PL_ROOT/*/ | head -n 1)

@@ -231,6 +231,31 @@ def test_a_continued_ablation_keeps_its_planner_in_the_stages_it_starts_again(tm
         run_pipeline(PipelineCfg(resume=str(folder), variant="proposed", common=COMMON))
 
 
+def test_a_pipeline_seed_reaches_the_stages_a_later_invocation_starts(tmp_path):
+    """seed= of a new pipeline is recorded: a resume without it gives the stages it starts again
+    (here the finetune after reopen=distill) the same seed; another seed for it is refused, as is a
+    seed that is not an integer."""
+    import pytest
+
+    from robot_rl import cli
+    from robot_rl.config import ConfigError, load_yaml
+
+    folder = run_pipeline(PipelineCfg(root=str(tmp_path), seed=7, common=COMMON))
+    assert folder.name.endswith("_proposed_seed7")
+    manifest = json.loads((folder / "pipeline.json").read_text())
+    assert manifest["seed"] == 7
+    assert load_yaml(Path(manifest["stages"]["teacher"]["run_dir"]) / "config.yaml")["seed"] == 7
+    old_finetune = manifest["stages"]["finetune"]["run_dir"]
+    again = run_pipeline(PipelineCfg(resume=str(folder), reopen="distill", common=COMMON))
+    manifest = json.loads((again / "pipeline.json").read_text())
+    assert manifest["stages"]["finetune"]["run_dir"] != old_finetune
+    assert load_yaml(Path(manifest["stages"]["finetune"]["run_dir"]) / "config.yaml")["seed"] == 7
+    with pytest.raises(ConfigError, match="recorded with seed=7"):
+        run_pipeline(PipelineCfg(resume=str(folder), seed=8, common=COMMON))
+    with pytest.raises(ConfigError, match="seed must be an integer"):
+        cli.cmd_pipeline(["seed=one"])
+
+
 def _log_course_completion(run_dir: Path, steps: range, value: float, session_time: int) -> None:
     """An events file as a training session writes it, named as if its writer started at
     ``session_time`` (the unix time in the name orders a run's sessions)."""

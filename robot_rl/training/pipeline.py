@@ -53,6 +53,13 @@ class PipelineCfg:
     new pipeline, the recorded one for ``resume`` (a different one given there is refused: the
     stages of one pipeline share their planner)."""
 
+    seed: int | None = None
+    """Seed of every stage (the train config's ``seed``, which the env's follows; CLI ``seed=1``),
+    recorded in the manifest so that a stage started by a later invocation gets it too. None: each
+    stage's own default for a new pipeline, the recorded seed for ``resume`` (a different one given
+    there is refused: a second seed is a new pipeline). A new pipeline with a seed is named
+    ``<date>_<variant>_seed<n>``."""
+
     root: str = "logs/pipeline"
     """Folder under which a new pipeline folder is created."""
 
@@ -163,7 +170,8 @@ def finetune_init_checkpoint(distill_ckpt: Path, teacher_ckpt: Path, out: Path) 
 def _stage_cfg(cfg: PipelineCfg, stage: str, folder: Path, extra: list[str]) -> TrainCfg:
     task = {"teacher": cfg.teacher_task, "distill": cfg.distill_task, "finetune": cfg.finetune_task}[stage]
     overrides = [f"task={task}", f"log_root={folder}", f"agent.experiment_name={stage}",
-                 *VARIANT_OVERRIDES[cfg.variant], *cfg.common, *cfg.stage_overrides.get(stage, []), *extra]
+                 *VARIANT_OVERRIDES[cfg.variant], *([f"seed={cfg.seed}"] if cfg.seed is not None else []),
+                 *cfg.common, *cfg.stage_overrides.get(stage, []), *extra]
     return resolve_train_cfg([], overrides)
 
 
@@ -286,7 +294,8 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
             raise FileNotFoundError(f"{folder} is not a pipeline folder (no pipeline.json)")
     else:
         cfg = replace(cfg, variant=cfg.variant or "proposed")
-        folder = Path(cfg.root) / f"{time.strftime('%Y-%m-%d_%H-%M-%S')}_{cfg.variant}"
+        seed_tag = f"_seed{cfg.seed}" if cfg.seed is not None else ""
+        folder = Path(cfg.root) / f"{time.strftime('%Y-%m-%d_%H-%M-%S')}_{cfg.variant}{seed_tag}"
         folder.mkdir(parents=True, exist_ok=False)
     manifest = Manifest(folder)
     if cfg.resume:
@@ -295,7 +304,15 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
             raise ConfigError(f"variant={cfg.variant} for a pipeline recorded as {recorded!r} ({folder}); "
                               "drop variant= to continue it, or start a new pipeline for that variant")
         cfg = replace(cfg, variant=cfg.variant or recorded or "proposed")
+        recorded_seed = manifest.data.get("seed")
+        if cfg.seed is not None and cfg.seed != recorded_seed:
+            was = f"seed={recorded_seed}" if recorded_seed is not None else "no seed (each stage's default)"
+            raise ConfigError(f"seed={cfg.seed} for a pipeline recorded with {was} ({folder}); drop seed= "
+                              "to continue it, or start a new pipeline for that seed")
+        cfg = replace(cfg, seed=recorded_seed)
     manifest.data["variant"] = cfg.variant
+    if cfg.seed is not None:
+        manifest.data["seed"] = cfg.seed
     if cfg.reopen is not None:
         reopen_stage(manifest, cfg.reopen)
     manifest.save()
