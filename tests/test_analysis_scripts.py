@@ -125,8 +125,10 @@ def test_a_one_run_figure_csv_is_read_back_as_that_run(tmp_path):
 
 
 def test_warp_and_plain_mujoco_agree_step_by_step_to_rounding():
-    """scripts/compare_warp_mujoco.py: on the supported MuJoCo (4.0) MuJoCo-Warp stays within ten
-    times what a float32-sized start offset moves plain MuJoCo by (4.1 was 1e3 times off at step 0)."""
+    """scripts/compare_warp_mujoco.py: MuJoCo-Warp stays within ten times what a float32-sized start
+    offset moves plain MuJoCo by, the robot standing on the start platform (4.0 and 4.1 alike; 4.1 was
+    1e3 times off at step 0 only from the old start half inside the platform, where the 5-iteration
+    solve is cut short)."""
     rows = _script("compare_warp_mujoco").compare(steps=2)
     assert [r["step"] for r in rows] == [0, 1]
     for r in rows:

@@ -45,8 +45,11 @@ def test_default_keyframe_puts_midsoles_on_the_foothold(scene):
 
 
 def test_warp_matches_plain_mujoco_for_a_short_rollout(scene):
-    """MuJoCo-Warp and C MuJoCo integrate the same model to the same state (first 0.1 s)."""
-    _, m = scene
+    """MuJoCo-Warp and C MuJoCo integrate the same model to the same state (first 0.1 s), the robot
+    standing on the start platform (at the origin it would stand half inside it, where the solver's
+    iteration cap, not the engines, decides the difference: scripts/compare_warp_mujoco.py)."""
+    cfg, _ = scene
+    m = build_scene(cfg, keyframe_on_spawn=True)
     sim = Simulation(m, 2, SimConfig(), device="cpu")
     d = mujoco.MjData(sim.mj_model)
     mujoco.mj_resetDataKeyframe(sim.mj_model, d, 0)
@@ -57,6 +60,20 @@ def test_warp_matches_plain_mujoco_for_a_short_rollout(scene):
     qpos = sim.data.qpos.numpy()
     np.testing.assert_allclose(qpos[0], d.qpos, atol=2e-3)
     np.testing.assert_allclose(qpos[1], qpos[0], atol=1e-6)
+
+
+def test_geom_xmat_matches_plain_mujoco(scene):
+    """Simulation.geom_xmat(): MuJoCo-Warp 4.0's geom_xmat, or 4.1's geom_xquat as matrices."""
+    cfg, _ = scene
+    m = build_scene(cfg)
+    m.key_qpos[0, 3:7] = np.array([0.9, 0.1, 0.3, 0.2]) / np.linalg.norm([0.9, 0.1, 0.3, 0.2])
+    sim = Simulation(m, 2, SimConfig(), device="cpu")
+    d = mujoco.MjData(sim.mj_model)
+    mujoco.mj_resetDataKeyframe(sim.mj_model, d, 0)
+    mujoco.mj_kinematics(sim.mj_model, d)
+    xmat = sim.geom_xmat().numpy()
+    assert xmat.shape == (2, m.ngeom, 3, 3)
+    np.testing.assert_allclose(xmat[0], d.geom_xmat.reshape(-1, 3, 3), atol=1e-6)
 
 
 def _stand(sim, course, writer, standing_worlds=(0,), steps=50):

@@ -36,7 +36,7 @@ from robot_rl.envs.managers.termination_manager import TerminationManager, Termi
 from robot_rl.envs.robot import Robot
 from robot_rl.references.planner import PlannerConfig
 from robot_rl.sim import SimConfig, Simulation
-from robot_rl.terrains import TerrainConfig, add_stones_to_spec
+from robot_rl.terrains import TerrainConfig, add_stones_to_spec, default_course
 
 log = logging.getLogger(__name__)
 
@@ -118,12 +118,21 @@ class EnvCfg:
     an H100 at 4096 envs: post-physics section 1.35 -> 0.74 ms; correctness tested on the CPU (slow)."""
 
 
-def build_scene(cfg: EnvCfg) -> mujoco.MjModel:
-    """Compile the G1 plus the K stone boxes and the floor into one ``MjModel``."""
+def build_scene(cfg: EnvCfg, keyframe_on_spawn: bool = False) -> mujoco.MjModel:
+    """Compile the G1 plus the K stone boxes and the floor into one ``MjModel``.
+
+    The keyframe stands the robot at the origin (the environment offsets it onto each world's spawn
+    foothold). ``keyframe_on_spawn`` moves it onto the spawn foothold of the course compiled into the
+    model (``default_course``) instead, for plain-MuJoCo runs, which never write a course: at the
+    origin the robot stands half inside the 1 m start platform (capsules up to 15 cm deep).
+    """
     spec = g1.build_g1_spec(cfg.robot)
     add_stones_to_spec(spec, cfg.terrain)
     g1.add_default_keyframe(spec, cfg.robot)
-    return spec.compile()
+    model = spec.compile()
+    if keyframe_on_spawn:
+        model.key_qpos[:, 0:3] += default_course(cfg.terrain).spawn_pos_w[0].double().numpy()
+    return model
 
 
 class ManagerBasedRLEnv:

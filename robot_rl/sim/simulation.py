@@ -30,6 +30,8 @@ import mujoco_warp as mjw
 import torch
 import warp as wp
 
+from robot_rl.utils.math import quat_to_matrix
+
 log = logging.getLogger(__name__)
 
 # Overflow bits that mean the world's physics is wrong (buffers too small), as opposed to the
@@ -300,6 +302,14 @@ class Simulation:
         if nacon == 0:
             return 0.0
         return float(torch.clamp(-self.contact.dist[:nacon].min(), min=0.0))
+
+    def geom_xmat(self) -> torch.Tensor:
+        """Geom orientations ``[num_envs, ngeom, 3, 3]`` (geom -> world), after ``step()`` or
+        ``forward_kinematics()``. MuJoCo-Warp 4.0 keeps them as matrices (``Data.geom_xmat``, a view);
+        4.1 as (w, x, y, z) quaternions (``Data.geom_xquat``, converted here)."""
+        if hasattr(self.wp_data, "geom_xmat"):
+            return self.data.geom_xmat
+        return quat_to_matrix(self.data.geom_xquat)
 
     def max_constraints_per_world(self) -> torch.Tensor:
         """Largest number of constraint rows in any world (for sizing ``njmax``)."""

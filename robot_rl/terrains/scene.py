@@ -53,6 +53,18 @@ def stone_body_name(k: int) -> str:
     return f"{STONE_PREFIX}{k:02d}"
 
 
+def default_course(cfg: TerrainConfig) -> CourseTable:
+    """The one-world flat-ground course that ``add_stones_to_spec`` compiles into the model.
+
+    Its ``spawn_pos_w[0]`` is where a robot stands in the compiled model alone (plain MuJoCo, before
+    any ``StoneWriter`` write). With the default config the start platform spans x in [0, 1] and
+    z in [0, 1], so a robot left at the origin stands half inside it.
+    """
+    course = CourseTable(cfg, 1)
+    course.generate(None, 0, torch.tensor([int(TerrainType.FLAT_GROUND)]), torch.Generator().manual_seed(0))
+    return course
+
+
 def add_stones_to_spec(spec: mujoco.MjSpec, cfg: TerrainConfig) -> None:
     """Add the ground plane and the ``cfg.num_boxes`` mocap box bodies to ``spec``'s world body.
 
@@ -74,8 +86,7 @@ def add_stones_to_spec(spec: mujoco.MjSpec, cfg: TerrainConfig) -> None:
         rgba=[0.35, 0.38, 0.42, 1.0],
         **common,
     )
-    default = CourseTable(cfg, 1)
-    default.generate(None, 0, torch.tensor([int(TerrainType.FLAT_GROUND)]), torch.Generator().manual_seed(0))
+    default = default_course(cfg)
     centers = default.box_center_w[0].numpy().astype(np.float64)
     halves = default.box_half_size[0].numpy().astype(np.float64)
     for k in range(cfg.num_boxes):

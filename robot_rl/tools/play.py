@@ -70,7 +70,7 @@ class EnvLogger:
     def log_frame(self) -> None:
         env, d = self.env, self.env.sim.data
         ids = torch.tensor(self.worlds, device=env.device)
-        geom_xpos, geom_xmat, xpos = _np(d.geom_xpos[ids]), _np(d.geom_xmat[ids]), _np(d.xpos[ids])
+        geom_xpos, geom_xmat, xpos = _np(d.geom_xpos[ids]), _np(env.sim.geom_xmat()[ids]), _np(d.xpos[ids])
         com = _np(env.robot.com_pos_w[ids])
         vx = _np(env.robot.root_lin_vel_w[ids, 0])
         sig = reference_signals(env)
