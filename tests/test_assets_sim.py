@@ -58,7 +58,9 @@ def test_warp_matches_plain_mujoco_for_a_short_rollout(scene):
         for _ in range(sim.cfg.decimation):
             mujoco.mj_step(sim.mj_model, d)
     qpos = sim.data.qpos.numpy()
-    np.testing.assert_allclose(qpos[0], d.qpos, atol=2e-3)
+    # 4.0 and 4.1: <= 6e-7 over these steps, float32 rounding (plain MuJoCo moves by 1.6e-6 from a 1e-6
+    # start offset); 2e-5 leaves room for other CPUs, and different contacts or physics would be 1e-3 and up
+    np.testing.assert_allclose(qpos[0], d.qpos, atol=2e-5)
     np.testing.assert_allclose(qpos[1], qpos[0], atol=1e-6)
 
 
