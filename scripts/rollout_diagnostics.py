@@ -6,8 +6,10 @@
 
 Every 2 s: the reference manager's logged |CoM x error|, |swing x error| and CLF ``V`` (as in
 training's ``Reference/*`` scalars), the means of ``l_des``, the step time ``T_s``, the vertical CoM
-velocity target ``u_des`` and the stance index, the episode time and the deepest contact penetration
-of the window; at the end the terminations counted. ``key=value`` arguments
+velocity target ``u_des`` and the stance index, the episode time, the deepest contact penetration
+of the window and the share of worlds whose Newton solve stopped at the iteration cap
+(``env.sim.solver_iterations``; sampled at the last physics step of each control step); at the end
+the terminations counted. ``key=value`` arguments
 override the checkpoint's run config (e.g. solver settings, to see their effect on a walking
 policy's contacts). ``--noise`` adds
 Gaussian noise of that std to the deterministic action, as PPO's sampling does in training
@@ -65,6 +67,7 @@ def main(argv=None) -> int:
     ends = {name: 0 for name in env.termination_manager.values}
     every = max(1, round(2.0 / env.step_dt))
     deepest = 0.0  # [m] over the current 2 s window
+    capped, sampled = 0, 0  # world-steps whose last physics step used every solver iteration, of all
     with torch.inference_mode():
         for k in range(1, round(args.seconds / env.step_dt) + 1):
             action = loaded.policy(obs)
@@ -72,6 +75,8 @@ def main(argv=None) -> int:
             for name, hit in env.termination_manager.values.items():
                 ends[name] += int(hit.sum())
             deepest = max(deepest, env.sim.max_penetration())
+            capped += int((env.sim.solver_iterations_used() >= env.sim.cfg.solver_iterations).sum())
+            sampled += env.num_envs
             if k % every == 0:
                 ref = env.reference
                 logged = ref.log()  # the training log's Reference/* figures of this step
@@ -80,8 +85,9 @@ def main(argv=None) -> int:
                       f"l_des {ref.output.l_des.mean():.3f} m  T_s {ref.output.T_s.mean():.3f} s  "
                       f"u_des {ref.output.u_des.mean():+.3f} m/s  V {logged['Reference/V']:.1f}  "
                       f"stance index {ref.output.stance_index.float().mean():.2f}  "
-                      f"episode {env.episode_time_s.mean():.1f} s  penetration {1e3 * deepest:.1f} mm", flush=True)
-                deepest = 0.0
+                      f"episode {env.episode_time_s.mean():.1f} s  penetration {1e3 * deepest:.1f} mm  "
+                      f"solver at cap {100.0 * capped / sampled:.0f} %", flush=True)
+                deepest, capped, sampled = 0.0, 0, 0
     print(f"terminations over {args.seconds:g} s of {args.num_envs} worlds: "
           + (", ".join(f"{k} {v}" for k, v in ends.items() if v) or "none"))
     return 0

@@ -64,6 +64,28 @@ def test_warp_matches_plain_mujoco_for_a_short_rollout(scene):
     np.testing.assert_allclose(qpos[1], qpos[0], atol=1e-6)
 
 
+def test_solver_iterations_used_match_plain_mujoco_and_stop_at_the_cap(scene):
+    """Simulation.solver_iterations_used(): each world's Newton iterations of its last physics step,
+    as C MuJoCo counts them (``MjData.solver_niter``) for the same steps; at a cap of 1 every world
+    stops there."""
+    cfg, _ = scene
+    m = build_scene(cfg, keyframe_on_spawn=True)
+    for cap in (1, 20):
+        sim = Simulation(m, 2, SimConfig(solver_iterations=cap), device="cpu")
+        d = mujoco.MjData(sim.mj_model)
+        mujoco.mj_resetDataKeyframe(sim.mj_model, d, 0)
+        for _ in range(3):
+            sim.step()
+            for _ in range(sim.cfg.decimation):
+                mujoco.mj_step(sim.mj_model, d)
+            used = sim.solver_iterations_used().tolist()
+            assert used == [int(d.solver_niter[0])] * 2
+        if cap == 1:
+            assert used == [1, 1]
+        else:
+            assert 1 < used[0] < cap
+
+
 def test_geom_xmat_matches_plain_mujoco(scene):
     """Simulation.geom_xmat(): MuJoCo-Warp 4.0's geom_xmat, or 4.1's geom_xquat as matrices."""
     cfg, _ = scene

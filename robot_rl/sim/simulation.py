@@ -59,7 +59,11 @@ class SimConfig:
     """Newton solver iterations per physics step. 5 (was 10) measured in the fifth session
     (docs/benchmarks.md): env step 9.49 -> 8.10 ms at 4096 worlds on an H100, and the 2431-iteration
     teacher, trained at 10, walks the same at 10, 5 and 3 (32 worlds, 16 s: 14.6-15.0 stones, no
-    terminations, deepest penetration per 2 s 8-31 mm at every setting)."""
+    terminations, deepest penetration per 2 s 8-31 mm at every setting). The solve does not always
+    converge in 5: the shipped student on level-9 courses (16 worlds, 8 s, CPU,
+    ``scripts/rollout_diagnostics.py``) stops at the cap in 12-14 % of its worlds' physics steps, at 10
+    in none, and walks about as far (stance index after 8 s 8.00 against 8.25, one stall each, deepest
+    penetration per 2 s 12-37 mm against 12-36 mm)."""
 
     ls_iterations: int = 10
     """Line-search iterations per solver iteration (was 20, measured with ``solver_iterations``)."""
@@ -302,6 +306,12 @@ class Simulation:
         if nacon == 0:
             return 0.0
         return float(torch.clamp(-self.contact.dist[:nacon].min(), min=0.0))
+
+    def solver_iterations_used(self) -> torch.Tensor:
+        """Newton iterations ``[num_envs]`` (int) of each world's last physics step. A world at
+        ``cfg.solver_iterations`` stopped at the cap, possibly before converging: its contact forces
+        are an unfinished iterate (diagnostics; compare ``scripts/compare_warp_mujoco.py``)."""
+        return wp.to_torch(self.wp_data.solver_niter)
 
     def geom_xmat(self) -> torch.Tensor:
         """Geom orientations ``[num_envs, ngeom, 3, 3]`` (geom -> world), after ``step()`` or
