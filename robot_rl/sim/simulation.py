@@ -61,7 +61,7 @@ class SimConfig:
     teacher, trained at 10, walks the same at 10, 5 and 3 (32 worlds, 16 s: 14.6-15.0 stones, no
     terminations, deepest penetration per 2 s 8-31 mm at every setting). The solve does not always
     converge in 5: the shipped student on level-9 courses (16 worlds, 8 s, CPU,
-    ``scripts/rollout_diagnostics.py``) stops at the cap in 12-14 % of its worlds' physics steps, at 10
+    ``scripts/rollout_diagnostics.py``) stops at the cap in 12-14 % of its worlds' physics steps (the last of each control step), at 10
     in none, and walks about as far (stance index after 8 s 8.00 against 8.25, one stall each, deepest
     penetration per 2 s 12-37 mm against 12-36 mm)."""
 
