@@ -44,19 +44,30 @@ def test_default_keyframe_puts_midsoles_on_the_foothold(scene):
     assert d.qpos[m.joint("left_knee_joint").qposadr[0]] == pytest.approx(0.46)
 
 
+def _warp_and_plain_on_spawn(cfg: EnvCfg, sim_cfg: SimConfig):
+    """Two MuJoCo-Warp worlds and a plain-MuJoCo ``MjData`` of the same model, all at the keyframe
+    stood on the start platform's spawn foothold."""
+    sim = Simulation(build_scene(cfg, keyframe_on_spawn=True), 2, sim_cfg, device="cpu")
+    d = mujoco.MjData(sim.mj_model)
+    mujoco.mj_resetDataKeyframe(sim.mj_model, d, 0)
+    return sim, d
+
+
+def _control_step(sim: Simulation, d: mujoco.MjData) -> None:
+    """One control step of both engines: ``sim.step()`` and its ``decimation`` physics steps in C."""
+    sim.step()
+    for _ in range(sim.cfg.decimation):
+        mujoco.mj_step(sim.mj_model, d)
+
+
 def test_warp_matches_plain_mujoco_for_a_short_rollout(scene):
     """MuJoCo-Warp and C MuJoCo integrate the same model to the same state (first 0.1 s), the robot
     standing on the start platform (at the origin it would stand half inside it, where the solver's
     iteration cap, not the engines, decides the difference: scripts/compare_warp_mujoco.py)."""
     cfg, _ = scene
-    m = build_scene(cfg, keyframe_on_spawn=True)
-    sim = Simulation(m, 2, SimConfig(), device="cpu")
-    d = mujoco.MjData(sim.mj_model)
-    mujoco.mj_resetDataKeyframe(sim.mj_model, d, 0)
+    sim, d = _warp_and_plain_on_spawn(cfg, SimConfig())
     for _ in range(5):
-        sim.step()
-        for _ in range(sim.cfg.decimation):
-            mujoco.mj_step(sim.mj_model, d)
+        _control_step(sim, d)
     qpos = sim.data.qpos.numpy()
     # 4.0 and 4.1: <= 6e-7 over these steps, float32 rounding (plain MuJoCo moves by 1.6e-6 from a 1e-6
     # start offset); 2e-5 leaves room for other CPUs, and different contacts or physics would be 1e-3 and up
@@ -69,15 +80,10 @@ def test_solver_iterations_used_match_plain_mujoco_and_stop_at_the_cap(scene):
     as C MuJoCo counts them (``MjData.solver_niter``) for the same steps; at a cap of 1 every world
     stops there."""
     cfg, _ = scene
-    m = build_scene(cfg, keyframe_on_spawn=True)
     for cap in (1, 20):
-        sim = Simulation(m, 2, SimConfig(solver_iterations=cap), device="cpu")
-        d = mujoco.MjData(sim.mj_model)
-        mujoco.mj_resetDataKeyframe(sim.mj_model, d, 0)
+        sim, d = _warp_and_plain_on_spawn(cfg, SimConfig(solver_iterations=cap))
         for _ in range(3):
-            sim.step()
-            for _ in range(sim.cfg.decimation):
-                mujoco.mj_step(sim.mj_model, d)
+            _control_step(sim, d)
             used = sim.solver_iterations_used().tolist()
             assert used == [int(d.solver_niter[0])] * 2
         if cap == 1:
