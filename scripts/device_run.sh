@@ -43,6 +43,7 @@
 # DISTILL_BENCH=1: also a distillation iteration at 4096 (GraphedDistillation vs rsl-rl's). SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
+# (scripts/device_continue_each.sh resumes several such pipelines, e.g. two variants' second seeds, in one call)
 # (RUN_DIR=<folder> reads them from elsewhere: tests/test_device_run.py).
 # VARIANT=fixed_T|no_momentum: start (and continue) an ablation's pipeline in its own folder on the
 # device; keep its parts apart too (e.g. .device/run_fixed_T, carried and read with RUN_DIR).

@@ -170,3 +170,59 @@ def test_train_phase_runs_resumes_and_starts_a_run_from_another(tmp_path):
     evaluated = again_results["settings"]["provenance"]["baseline_stones"]["iteration"]
     assert evaluated > results["settings"]["provenance"]["baseline_stones"]["iteration"]
     assert again_results["settings"]["overrides"] == ["env.terrain.stone_length_hard=0.13"]  # EVAL_OVERRIDES
+
+
+def _continue_each(args, parts_root, **extra_env):
+    env = dict(os.environ, PARTS_ROOT=str(parts_root), ROBOT_RL_DEVICE="cpu")
+    env.update(extra_env)
+    return subprocess.run(["bash", "scripts/device_continue_each.sh", *args], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=900)
+
+
+@pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
+def test_continue_each_refuses_missing_budgets_parts_and_unknown_variants(tmp_path):
+    """What device_continue_each.sh checks before it spends device time."""
+    no_budget = _continue_each(["100"], tmp_path, OUT=str(tmp_path / "out"))
+    assert no_budget.returncode == 2 and "stage budgets" in no_budget.stdout
+    typo = _continue_each(["100", "40"], tmp_path, OUT=str(tmp_path / "out"), VARIANTS="propsed")
+    assert typo.returncode == 2 and "got 'propsed'" in typo.stdout
+    (tmp_path / "run_proposed_seed1").mkdir()
+    (tmp_path / "run_proposed_seed1" / "pipeline.tar.part.aa").write_bytes(b"")
+    missing = _continue_each(["100", "40"], tmp_path, OUT=str(tmp_path / "out"), RUN_SUFFIX="_seed1")
+    # the proposed parts are there, the no-momentum ones are not: the call names the folder it looked in
+    assert missing.returncode == 2 and f"no parts of 'no_momentum' in {tmp_path}/run_no_momentum_seed1" in missing.stdout
+    assert not (tmp_path / "out").exists()  # nothing ran
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
+def test_continue_each_resumes_two_variants_started_with_another_seed(tmp_path):
+    """The second-seed plan: two teachers started by `device_run.sh start` (seed 1), then both
+    resumed in one call of device_continue_each.sh, each into its own folder of $OUT."""
+    parts_root = tmp_path / "parts"
+    iterations = {}
+    for variant in ("proposed", "no_momentum"):
+        started = _run(["start", "80"], tmp_path / f"w_{variant}", tmp_path / f"out_{variant}",
+                       VARIANT=variant, SKIP_CHECK="1", EXTRA_OVERRIDES="seed=1")
+        assert started.returncode == 0, started.stdout[-2000:] + started.stderr[-2000:]
+        parts = sorted((tmp_path / f"out_{variant}").glob("pipeline.tar.part.*"))
+        parts_root.mkdir(exist_ok=True)
+        _carry(parts_root, f"run_{variant}_seed1", parts)
+        (run, ckpts), = _parts_runs(tmp_path / f"out_{variant}").items()
+        iterations[variant] = int(ckpts[0][len("model_"):-3])
+    out = tmp_path / "out_each"
+    both = _continue_each(["200", "20"], parts_root, OUT=str(out), RUN_SUFFIX="_seed1", NUM_ENVS="2",
+                          WORK_BASE=str(tmp_path / "each"))
+    assert both.returncode == 0, both.stdout[-3000:] + both.stderr[-2000:]
+    for variant in ("proposed", "no_momentum"):
+        assert (out / variant / "train_tail.txt").is_file()
+        assert not (out / variant / "teacher_rollout.txt").exists()  # DIAG_TIMEOUT_S=400 leaves it to the CPU
+        (run, ckpts), = _parts_runs(out / variant).items()
+        assert f"_{variant}_seed1/teacher/" in run
+        assert int(ckpts[0][len("model_"):-3]) > iterations[variant]  # trained on, from its own parts
+        parts = sorted((out / variant).glob("pipeline.tar.part.*"))
+        with tarfile.open(fileobj=io.BytesIO(b"".join(p.read_bytes() for p in parts))) as tar:
+            manifest = json.load(tar.extractfile(next(n for n in tar.getnames() if n.endswith("pipeline.json"))))
+        assert manifest["variant"] == variant and manifest["seed"] == 1
+        assert manifest["stages"]["teacher"]["status"] == "stopped"
+    assert len(list(out.rglob("*"))) - 2 <= 8  # the files under $OUT (less the two folders): what comes back
