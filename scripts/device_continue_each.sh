@@ -11,7 +11,8 @@
 # VARIANTS: the pipelines, in order (default "proposed no_momentum"). Each one's parts are read
 # from <PARTS_ROOT>/run_<variant><RUN_SUFFIX> (PARTS_ROOT default .device), as the start call
 # returned them, and its results land in $OUT/<variant>/: pipeline.tar.part.*, train_tail.txt and,
-# if the teacher stays open and time is left for it, teacher_rollout.txt (DIAG_TIMEOUT_S, default here 400, skips it: the CPU does it later).
+# if the teacher stays open and time is left for it, teacher_rollout.txt (DIAG_TIMEOUT_S, default
+# here 400, skips it: the CPU does it later).
 # The stage budgets (<teacher_s> ...) are device_run.sh continue's and apply to every variant.
 # Each run gets its own scratch folder (WORK_DIR=<WORK_BASE>/w_<variant>, WORK_BASE default /root).
 # Other variables (REOPEN, EXTRA_OVERRIDES, TEACHER_MIN_COMPLETION, NUM_ENVS, ...) pass through.
@@ -36,6 +37,9 @@ for k in "${!variants[@]}"; do
   # the last variant takes what is left, so an early finisher's spare seconds are not lost
   left=$(( CALL_S - ($(date +%s) - T0) ))
   [ "$k" = $(( ${#variants[@]} - 1 )) ] && call_s=$left || call_s=$(( share < left ? share : left ))
+  if [ "$call_s" -lt 60 ]; then  # too short to unpack, build the env and pack again: said, not silent
+    echo "$v skipped: $call_s s of the call left (an earlier variant overran its share)"; rc=1; continue
+  fi
   mkdir -p "$out_root/$v"
   echo "== $v: $call_s s"
   OUT=$out_root/$v VARIANT=$v RUN_DIR=${PARTS_ROOT:-.device}/run_$v${RUN_SUFFIX:-} WORK_DIR=${WORK_BASE:-/root}/w_$v \

@@ -43,8 +43,8 @@
 # DISTILL_BENCH=1: also a distillation iteration at 4096 (GraphedDistillation vs rsl-rl's). SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
-# (scripts/device_continue_each.sh resumes several such pipelines, e.g. two variants' second seeds, in one call)
 # (RUN_DIR=<folder> reads them from elsewhere: tests/test_device_run.py).
+# (scripts/device_continue_each.sh resumes several such pipelines, e.g. two variants' second seeds, in one call)
 # VARIANT=fixed_T|no_momentum: start (and continue) an ablation's pipeline in its own folder on the
 # device; keep its parts apart too (e.g. .device/run_fixed_T, carried and read with RUN_DIR).
 set -u
@@ -215,8 +215,11 @@ elif [ "$PHASE" = start ]; then
   folder=$(ls -d $PL_ROOT/*/ | head -n 1)
 else
   TEACHER_S=${3:?}; DISTILL_S=${4:-}; FINETUNE_S=${5:-}
-  mkdir -p $PL_ROOT && unpack_parts "${RUN_DIR:-.device/run}" $PL_ROOT
-  folder=$(ls -d $PL_ROOT/*/ | head -n 1)
+  # broken or missing parts end the call here: a continue without its pipeline would start a new one
+  mkdir -p $PL_ROOT && unpack_parts "${RUN_DIR:-.device/run}" $PL_ROOT \
+    || { echo "could not unpack the carried parts in ${RUN_DIR:-.device/run} (carry the folder a call returned them in)"; exit 2; }
+  folder=$(ls -d $PL_ROOT/*/ 2>/dev/null | head -n 1)
+  [ -n "$folder" ] || { echo "the parts in ${RUN_DIR:-.device/run} hold no pipeline folder"; exit 2; }
   best=$(python - "$folder" <<'PY'
 import sys, yaml, pathlib
 run = yaml.safe_load(next(pathlib.Path(sys.argv[1]).glob("teacher/*/config.yaml")).read_text())

@@ -192,6 +192,17 @@ def test_continue_each_refuses_missing_budgets_parts_and_unknown_variants(tmp_pa
     # the proposed parts are there, the no-momentum ones are not: the call names the folder it looked in
     assert missing.returncode == 2 and f"no parts of 'no_momentum' in {tmp_path}/run_no_momentum_seed1" in missing.stdout
     assert not (tmp_path / "out").exists()  # nothing ran
+    # a share too short to unpack, train and pack is skipped with a word, and the call fails
+    (tmp_path / "run_no_momentum_seed1").mkdir()
+    (tmp_path / "run_no_momentum_seed1" / "pipeline.tar.part.aa").write_bytes(b"")
+    # (the last variant gets what is left; its parts, empty files here, cannot be unpacked, and
+    # device_run.sh says so instead of starting a new pipeline)
+    short = _continue_each(["100", "40"], tmp_path, OUT=str(tmp_path / "out"), RUN_SUFFIX="_seed1",
+                           WORK_BASE=str(tmp_path / "work"))
+    assert short.returncode != 0
+    assert "proposed skipped: 50 s" in short.stdout and "no_momentum: exit 2" in short.stdout
+    assert "could not unpack the carried parts" in short.stdout
+    assert not (tmp_path / "work" / "w_no_momentum" / "train.log").exists()  # no training started
 
 
 @pytest.mark.slow
