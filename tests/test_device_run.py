@@ -236,4 +236,4 @@ def test_continue_each_resumes_two_variants_started_with_another_seed(tmp_path):
             manifest = json.load(tar.extractfile(next(n for n in tar.getnames() if n.endswith("pipeline.json"))))
         assert manifest["variant"] == variant and manifest["seed"] == 1
         assert manifest["stages"]["teacher"]["status"] == "stopped"
-    assert len(list(out.rglob("*"))) - 2 <= 8  # the files under $OUT (less the two folders): what comes back
+    assert sum(f.is_file() for f in out.rglob("*")) <= 8  # what the device returns from $OUT
