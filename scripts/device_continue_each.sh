@@ -21,11 +21,12 @@
 set -u
 CALL_S=${1:?call seconds}; shift
 [ $# -ge 1 ] || { echo "give the stage budgets: <teacher_s> [<distill_s> [<finetune_s>]] (device_run.sh continue)"; exit 2; }
+parts_of() { echo "${PARTS_ROOT:-.device}/run_$1${RUN_SUFFIX:-}"; }  # a variant's carried parts
 read -r -a variants <<< "${VARIANTS:-proposed no_momentum}"
 [ ${#variants[@]} -ge 1 ] || { echo "VARIANTS is empty"; exit 2; }
 for v in "${variants[@]}"; do
   case "$v" in proposed|fixed_T|no_momentum) ;; *) echo "VARIANTS: each must be proposed, fixed_T or no_momentum, got '$v'"; exit 2;; esac
-  parts=${PARTS_ROOT:-.device}/run_$v${RUN_SUFFIX:-}
+  parts=$(parts_of "$v")
   ls "$parts"/pipeline.tar.part.* > /dev/null 2>&1 || { echo "no parts of '$v' in $parts (copy the start call's pipeline.tar.part.* there and carry it)"; exit 2; }
 done
 T0=$(date +%s)
@@ -42,7 +43,7 @@ for k in "${!variants[@]}"; do
   fi
   mkdir -p "$out_root/$v"
   echo "== $v: $call_s s"
-  OUT=$out_root/$v VARIANT=$v RUN_DIR=${PARTS_ROOT:-.device}/run_$v${RUN_SUFFIX:-} WORK_DIR=${WORK_BASE:-/root}/w_$v \
+  OUT=$out_root/$v VARIANT=$v RUN_DIR=$(parts_of "$v") WORK_DIR=${WORK_BASE:-/root}/w_$v \
     DIAG_TIMEOUT_S=${DIAG_TIMEOUT_S:-400} bash scripts/device_run.sh continue "$call_s" "$@" > "$out_root/$v.log" 2>&1
   v_rc=$?
   echo "$v: exit $v_rc"; tail -n 6 "$out_root/$v.log"

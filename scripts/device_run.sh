@@ -98,10 +98,13 @@ pack() {  # the pipeline folder with only the last checkpoint of each run, in 15
 }
 
 unpack_parts() {  # unpack_parts <parts folder> <destination>: rejoin returned parts and untar them
+  # fails, saying why, on missing or broken parts: a caller that went on would train a new run
   local first z=""  # parts packed before the ninth session are a plain tar, later ones gzip
-  first=$(ls "$1"/pipeline.tar.part.* | head -n 1)
+  first=$(ls "$1"/pipeline.tar.part.* 2>/dev/null | head -n 1)
+  [ -n "$first" ] || { echo "no pipeline.tar.part.* in $1 (carry the folder a call returned them in)"; return 1; }
   [ "$(head -c 2 "$first" | od -An -tx1 | tr -d ' \n')" = 1f8b ] && z=-z
-  cat "$1"/pipeline.tar.part.* | tar -x $z -f - -C "$2"
+  cat "$1"/pipeline.tar.part.* | tar -x $z -f - -C "$2" \
+    || { echo "could not unpack the carried parts in $1 (carry the folder a call returned them in)"; return 1; }
 }
 
 table1_eval() {  # table1_eval <label>=<checkpoint or run> <destination>: the Table I evaluation
@@ -117,7 +120,11 @@ table1_eval() {  # table1_eval <label>=<checkpoint or run> <destination>: the Ta
 }
 
 unpack_run() {  # unpack_run <parts folder> <run name>: the returned parts of a train call into $W/runs; prints its run folder
-  unpack_parts "$1" "$W/runs" && ls -d "$W/runs/$2"/*/*/ | head -n 1
+  # (or, on stderr, why not; call it as `run=$(unpack_run ...) || exit 2`)
+  unpack_parts "$1" "$W/runs" >&2 || return 1
+  local run; run=$(ls -d "$W/runs/$2"/*/*/ 2>/dev/null | head -n 1)
+  [ -n "$run" ] || { echo "the parts in $1 hold no run '$2'" >&2; return 1; }
+  echo "$run"
 }
 
 if [ "$PHASE" = train ]; then
@@ -128,12 +135,12 @@ if [ "$PHASE" = train ]; then
   folder=$W/runs/$name; mkdir -p "$folder"
   carried=${RUN_DIR:-.device/run_$name}
   if ls "$carried"/pipeline.tar.part.* > /dev/null 2>&1; then
-    run=$(unpack_run "$carried" "$name")
+    run=$(unpack_run "$carried" "$name") || exit 2
     args="resume=${run%/}"
   else
     args=${TRAIN_ARGS:?TRAIN_ARGS=<robot-rl train arguments of the new run, e.g. configs/baseline_flat.yaml>}
     if [ -n "${INIT_FROM:-}" ]; then  # a new run from another one's last checkpoint (carried in .device/run_<INIT_FROM>)
-      init=$(unpack_run "${INIT_DIR:-.device/run_$INIT_FROM}" "$INIT_FROM")
+      init=$(unpack_run "${INIT_DIR:-.device/run_$INIT_FROM}" "$INIT_FROM") || exit 2
       args="$args init_checkpoint=${init%/}"
     fi
   fi
@@ -216,10 +223,10 @@ elif [ "$PHASE" = start ]; then
 else
   TEACHER_S=${3:?}; DISTILL_S=${4:-}; FINETUNE_S=${5:-}
   # broken or missing parts end the call here: a continue without its pipeline would start a new one
-  mkdir -p $PL_ROOT && unpack_parts "${RUN_DIR:-.device/run}" $PL_ROOT \
-    || { echo "could not unpack the carried parts in ${RUN_DIR:-.device/run} (carry the folder a call returned them in)"; exit 2; }
+  carried=${RUN_DIR:-.device/run}
+  mkdir -p $PL_ROOT && unpack_parts "$carried" $PL_ROOT || exit 2
   folder=$(ls -d $PL_ROOT/*/ 2>/dev/null | head -n 1)
-  [ -n "$folder" ] || { echo "the parts in ${RUN_DIR:-.device/run} hold no pipeline folder"; exit 2; }
+  [ -n "$folder" ] || { echo "the parts in $carried hold no pipeline folder"; exit 2; }
   best=$(python - "$folder" <<'PY'
 import sys, yaml, pathlib
 run = yaml.safe_load(next(pathlib.Path(sys.argv[1]).glob("teacher/*/config.yaml")).read_text())

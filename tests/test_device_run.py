@@ -205,6 +205,21 @@ def test_continue_each_refuses_missing_budgets_parts_and_unknown_variants(tmp_pa
     assert not (tmp_path / "work" / "w_no_momentum" / "train.log").exists()  # no training started
 
 
+@pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
+def test_train_phase_stops_on_broken_parts_instead_of_training_a_new_run(tmp_path):
+    """The train phase's resume and INIT_FROM unpack carried parts as continue does, and fail the same way."""
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "pipeline.tar.part.aa").write_bytes(b"not a tar")
+    resumed = _run(["train", "100"], tmp_path / "w1", tmp_path / "out1", run_dir=broken, RUN_NAME="baseline_flat")
+    assert resumed.returncode == 2 and "could not unpack the carried parts in" in resumed.stderr
+    init = _run(["train", "100"], tmp_path / "w2", tmp_path / "out2", RUN_NAME="baseline_stones",
+                TRAIN_ARGS="configs/baseline_stones.yaml", INIT_FROM="baseline_flat", INIT_DIR=str(broken))
+    assert init.returncode == 2 and "could not unpack the carried parts in" in init.stderr
+    for work in ("w1", "w2"):
+        assert not (tmp_path / work / "train.log").exists()  # no training started
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
 def test_continue_each_resumes_two_variants_started_with_another_seed(tmp_path):
