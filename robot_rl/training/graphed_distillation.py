@@ -30,6 +30,10 @@ from torch import nn
 from rsl_rl.algorithms import Distillation
 from robot_rl.training.step_graph import (CapturedStep, HasCapturedStep, buffers_kept_in_place,
                                           make_optimizer_capturable, portable_optimizer_state)
+from robot_rl.training.rsl_rl_version import check_rsl_rl_version
+
+# this module subclasses rsl-rl 5.x internals: another major version fails here, saying what to install
+check_rsl_rl_version()
 
 
 class GraphedDistillation(HasCapturedStep, Distillation):

@@ -24,6 +24,10 @@ from __future__ import annotations
 import torch
 
 from rsl_rl.utils.logger import Logger
+from robot_rl.training.rsl_rl_version import check_rsl_rl_version
+
+# this module subclasses rsl-rl 5.x internals: another major version fails here, saying what to install
+check_rsl_rl_version()
 
 
 class DeviceEpisodeLogger(Logger):
