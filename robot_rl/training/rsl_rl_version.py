@@ -7,9 +7,9 @@ public API. rsl-rl-lib 6 changed those internals: ``Logger.process_env_step`` ta
 ``PPO.update`` returns ``(losses, stats)``, several tensorboard tags were renamed
 (``Training/mean_reward``, ``Model/mean_policy_std``) and a resumed run starts at the loaded
 iteration + 1. Under 6.1.0 a training run fails at its first env step with an ``AttributeError``
-inside the logger (tried on the CPU, 2026-12-17), and the curves and the pipeline's completion
-gate would read tags that are no longer written. This check turns that into an error at import
-that says what to install.
+inside the logger (tried on the CPU, 2026-12-17), and ``scripts/plot_training.py``'s default tags
+(``Train/mean_reward``, ``Train/mean_episode_length``) would no longer be written. This check turns
+that into an error at import that says what to install.
 """
 
 from __future__ import annotations
