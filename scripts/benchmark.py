@@ -180,6 +180,8 @@ def _logged_iteration_s(cfg, env, ppo_iters: int) -> float:
     (episode bookkeeping every env step, tensorboard scalars) run too. Timed between consecutive
     per-iteration log calls (median), which leaves out what a run does once (writer set-up, rsl-rl's
     git state, the final checkpoint) and, starting off the save interval, the periodic checkpoint."""
+    from robot_rl.training.rsl_rl_version import set_next_iteration
+
     with tempfile.TemporaryDirectory() as log_dir:
         runner = _runner(cfg, env, Path(log_dir))
         stamps: list[float] = []
@@ -191,7 +193,7 @@ def _logged_iteration_s(cfg, env, ppo_iters: int) -> float:
             stamps.append(time.perf_counter())
 
         runner.logger.log = stamped
-        runner.current_learning_iteration = 1  # off the save interval: no checkpoint inside the timing
+        set_next_iteration(runner, 1)  # off the save interval: no checkpoint inside the timing
         with contextlib.redirect_stdout(io.StringIO()):  # rsl-rl prints a block per iteration
             runner.learn(ppo_iters + 1)
         del runner

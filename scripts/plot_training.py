@@ -3,8 +3,9 @@
     python scripts/plot_training.py logs/G1-Stones-Teacher/<run> --out docs/figures/teacher.png \\
         --tags Train/mean_reward Train/mean_episode_length Episode_Reward/clf Episode/distance_m
 
-A tag that names a series exactly selects that series alone; otherwise it selects every series it is
-a substring of. With none given a default set is plotted. ``--csv-all`` writes every scalar to the CSV.
+A tag that names a series exactly selects that series alone (a tag rsl-rl-lib 6.x renamed, such as
+``Train/mean_reward`` -> ``Training/mean_reward``, also selects it under the other name, so one tag list
+serves runs of either version); otherwise it selects every series it is a substring of. With none given a default set is plotted. ``--csv-all`` writes every scalar to the CSV.
 ``--label`` names the run and ``--also LABEL=RUN_DIR`` (repeatable) draws other runs' series of the
 same tags into the same panels, e.g. an ablation's teacher against the proposed one; the CSV then
 has one row per iteration and a ``<label>:<tag>`` column per run and series. ``--also LABEL=FILE.csv``
@@ -19,7 +20,7 @@ import csv
 import sys
 from pathlib import Path
 
-from robot_rl.training.curves import load_curve_csv, load_scalars
+from robot_rl.training.curves import load_curve_csv, load_scalars, resolve_tag
 
 DEFAULT_TAGS = ("Train/mean_reward", "Train/mean_episode_length", "Episode_Reward/clf", "Episode/distance_m",
                 "Episode/success_rate", "Reference/V")
@@ -56,7 +57,10 @@ def main(argv=None) -> int:
         p.error("every run needs its own label (--label for the first)")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    chosen = [t for want in args.tags for t in ([want] if want in series else sorted(series)) if want in t]
+    # a full tag selects its series, under the name of this run's rsl-rl version (resolve_tag);
+    # any other tag every series it is a substring of
+    chosen = [t for want in args.tags
+              for t in ([resolve_tag(series, want)] if resolve_tag(series, want) else [s for s in sorted(series) if want in s])]
     chosen = list(dict.fromkeys(chosen))
     if not chosen:
         print(f"none of {args.tags} found; available: {sorted(series)}", file=sys.stderr)
@@ -65,8 +69,8 @@ def main(argv=None) -> int:
         w = csv.writer(f)
         if others:  # one row per iteration, one column per run and tag (a long table repeats both names)
             columns = [(label, tag) for label, run in runs
-                       for tag in (sorted(run) if args.csv_all else [t for t in chosen if t in run])]
-            at = {col: dict(runs_by_label[col[0]][col[1]]) for col in columns}
+                       for tag in (sorted(run) if args.csv_all else [t for t in chosen if resolve_tag(run, t)])]
+            at = {col: dict(runs_by_label[col[0]][resolve_tag(runs_by_label[col[0]], col[1])]) for col in columns}
             w.writerow(["step", *(f"{label}:{tag}" for label, tag in columns)])
             for step in sorted({s for col in columns for s in at[col]}):
                 w.writerow([step, *(f"{at[col][step]:.6g}" if step in at[col] else "" for col in columns)])
@@ -79,8 +83,9 @@ def main(argv=None) -> int:
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
     for ax, tag in zip(axes.flat, chosen):
         for i, (label, run) in enumerate(runs):
-            if tag in run:
-                steps, values = zip(*run[tag])
+            key = resolve_tag(run, tag)
+            if key is not None:
+                steps, values = zip(*run[key])
                 # the run the figure is about on top: the others are its background
                 ax.plot(steps, values, lw=1.2, label=label if others else None, zorder=3 if i == 0 else 2)
         ax.set_title(tag, fontsize=9)

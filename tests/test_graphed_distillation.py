@@ -19,6 +19,9 @@ def test_update_matches_rsl_rl_distillation(overrides):
     out = compare("cpu", updates=2, **overrides)
     ref, ours = out["rsl_rl"], out["graphed"]
     assert ours["losses"]["behavior"] == pytest.approx(ref["losses"]["behavior"], rel=1e-5)
+    assert ours["stats"].keys() == ref["stats"].keys()  # rsl-rl-lib 6.x: lr and student std; 5.x: none
+    for k, v in ref["stats"].items():
+        assert ours["stats"][k] == pytest.approx(v, rel=1e-6), k
     assert out["max_weight_change"] > 1e-4  # the updates moved the student
     assert out["max_weight_diff"] < 1e-5
     # the teacher is never trained

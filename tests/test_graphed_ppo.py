@@ -25,6 +25,9 @@ def test_update_matches_rsl_rl_ppo(ppo_overrides):
         assert ref["learning_rate"] != pytest.approx(ppo_overrides["learning_rate"])
     for k in ("value", "surrogate", "entropy"):
         assert ours["losses"][k] == pytest.approx(ref["losses"][k], rel=1e-5, abs=1e-7), k
+    assert ours["stats"].keys() == ref["stats"].keys()  # rsl-rl-lib 6.x: lr and policy std; 5.x: none
+    for k, v in ref["stats"].items():
+        assert ours["stats"][k] == pytest.approx(v, rel=1e-6), k
     assert out["max_weight_change"] > 1e-4  # the updates moved the weights
     assert out["max_weight_diff"] < 1e-5
 

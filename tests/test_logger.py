@@ -1,4 +1,8 @@
-"""DeviceEpisodeLogger against rsl-rl's Logger: same episode buffers, no host sync per env step."""
+"""DeviceEpisodeLogger against rsl-rl's Logger: same episode buffers, no host sync per env step.
+
+Under rsl-rl-lib 5.x the episode bookkeeping is robot_rl's own; under 6.x it is rsl-rl's (which keeps
+it on the device itself) and only the extras' reduction is robot_rl's. The same tests run on both.
+"""
 
 from __future__ import annotations
 
@@ -7,9 +11,11 @@ import torch
 from rsl_rl.utils.logger import Logger
 
 from robot_rl.training.logger import DeviceEpisodeLogger
+from robot_rl.training.rsl_rl_version import rsl_rl_major
 from robot_rl.utils.op_count import capture_breakers
 
 NUM_ENVS = 8
+RSL_RL_6 = rsl_rl_major() >= 6
 
 
 def _logger(cls):
@@ -25,28 +31,49 @@ def _steps(n: int, seed: int = 0):
         yield torch.randn(NUM_ENVS, generator=gen), torch.rand(NUM_ENVS, generator=gen) < 0.3
 
 
+def _env_step(logger, rewards, dones, extras) -> None:
+    """One env step into ``logger`` in the installed rsl-rl's signature (6.x: the algorithm's
+    per-step values as ``step_dict``, PPO's being the rewards)."""
+    if RSL_RL_6:
+        logger.process_env_step(dones, extras, {"Training/mean_reward": rewards})
+    else:
+        logger.process_env_step(rewards, dones, extras)
+
+
+def _finished(logger) -> tuple[list[float], list[float], torch.Tensor]:
+    """(episode returns, episode lengths, running return sums) as the logger holds them."""
+    if RSL_RL_6:
+        logger._flush_pending_sums()
+        return (list(logger.step_buffers["Training/mean_reward"]), list(logger.length_buffer),
+                logger.cur_step_sums["Training/mean_reward"])
+    if isinstance(logger, DeviceEpisodeLogger):
+        logger.flush()  # its finished episodes are read once per iteration
+    return list(logger.rewbuffer), list(logger.lenbuffer), logger.cur_reward_sum
+
+
 def test_episode_buffers_equal_rsl_rl_logger():
     ref, ours = _logger(Logger), _logger(DeviceEpisodeLogger)
     for rewards, dones in _steps(30):
         for logger in (ref, ours):
-            logger.process_env_step(rewards, dones, {"log": {"x": rewards.mean()}})
-    ours.flush()
-    assert len(ref.rewbuffer) > 20  # episodes did finish
-    assert list(ours.rewbuffer) == pytest.approx(list(ref.rewbuffer), abs=1e-6)
-    assert list(ours.lenbuffer) == list(ref.lenbuffer)
-    torch.testing.assert_close(ours.cur_reward_sum, ref.cur_reward_sum)
+            _env_step(logger, rewards, dones, {"log": {"x": rewards.mean()}})
+    (ref_returns, ref_lengths, ref_sums), (returns, lengths, sums) = _finished(ref), _finished(ours)
+    assert len(ref_returns) > 20  # episodes did finish
+    assert returns == pytest.approx(ref_returns, abs=1e-6)
+    assert lengths == ref_lengths
+    torch.testing.assert_close(sums, ref_sums)
     torch.testing.assert_close(ours.cur_episode_length, ref.cur_episode_length)
     assert len(ours.ep_extras) == len(ref.ep_extras) == 30
 
 
 def test_no_host_sync_per_env_step():
     steps = list(_steps(5))
-    for cls, expect_syncs in ((Logger, True), (DeviceEpisodeLogger, False)):
+    # 5.x's own logger reads the finished episodes back at every step; 6.x's does not
+    for cls, expect_syncs in ((Logger, not RSL_RL_6), (DeviceEpisodeLogger, False)):
         logger = _logger(cls)
 
         def rollout():
             for rewards, dones in steps:
-                logger.process_env_step(rewards, dones, {"log": {}})
+                _env_step(logger, rewards, dones, {"log": {}})
 
         assert bool(capture_breakers(rollout)) == expect_syncs, cls
 
@@ -62,8 +89,12 @@ class _Writer:
 
 
 def _log(logger) -> None:
-    logger.log(it=3, start_it=0, total_it=10, collect_time=0.2, learn_time=0.05,
-               loss_dict={"value": 0.5}, learning_rate=1e-3, action_std=torch.ones(3), rnd_weight=None)
+    if RSL_RL_6:
+        logger.log(it=3, start_it=0, total_it=10, collect_time=0.2, learn_time=0.05, loss_dict={"value": 0.5},
+                   stats_dict={"Optimizer/learning_rate": 1e-3, "Model/mean_policy_std": 1.0})
+    else:
+        logger.log(it=3, start_it=0, total_it=10, collect_time=0.2, learn_time=0.05,
+                   loss_dict={"value": 0.5}, learning_rate=1e-3, action_std=torch.ones(3), rnd_weight=None)
 
 
 def _extras(step: int, gen: torch.Generator) -> dict:
@@ -83,7 +114,7 @@ def _logged(cls, per_step: list[dict]):
     logger = _logger(cls)
     logger.writer = _Writer()
     for (rewards, dones), extras in zip(_steps(24), per_step):
-        logger.process_env_step(rewards, dones, {"log": dict(extras)})
+        _env_step(logger, rewards, dones, {"log": dict(extras)})
     ops = sum(count_ops(lambda: _log(logger)).values())
     assert logger.ep_extras == []
     return logger, ops
@@ -97,7 +128,7 @@ def test_logged_extras_equal_rsl_rl_logger(capsys):
     assert set(ours.writer.scalars) == set(ref.writer.scalars)
     assert "Episode/only_some_steps" in ours.writer.scalars and "Terrain/levels" in ours.writer.scalars
     for tag, value in ref.writer.scalars.items():
-        if not tag.startswith("Perf/"):
+        if not tag.startswith(("Perf/", "Performance/")):  # timings
             assert ours.writer.scalars[tag] == pytest.approx(value, rel=1e-6), tag
     assert printed.count("Curriculum/noise:") == 2  # both console lines carry the extras
     assert ours.device == "cpu"  # the logger's own device again after log
@@ -113,7 +144,7 @@ def test_logging_the_extras_costs_two_device_ops_per_key_not_one_per_step():
     ours = _logger(DeviceEpisodeLogger)
     ours.writer = _Writer()
     for (rewards, dones), extras in zip(_steps(24), per_step):
-        ours.process_env_step(rewards, dones, {"log": dict(extras)})
+        _env_step(ours, rewards, dones, {"log": dict(extras)})
     device_ops = sum(count_ops(ours.reduce_extras).values())  # what runs on the GPU in training
     assert device_ops <= 40 * 2 + 2, device_ops  # a cat and a mean per key, one stack, one copy
     _log(ours)  # the rest of rsl-rl's log, on host tensors

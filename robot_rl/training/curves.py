@@ -13,6 +13,18 @@ COURSE_COMPLETED_TAG = "Episode_Termination/course_completed"
 """Share of the episodes ended in an iteration that ended by finishing their course (0..1)."""
 
 
+def resolve_tag(series: dict, tag: str) -> str | None:
+    """The key of ``series`` that holds ``tag``: ``tag`` itself, or, for a tag rsl-rl-lib 6.x renamed
+    (``Train/mean_reward`` <-> ``Training/mean_reward``, ...; ``rsl_rl_version.TAG_RENAMES``), its
+    name under the other major version, so that one tag list reads runs of either. None if absent."""
+    from robot_rl.training.rsl_rl_version import TAG_RENAMES
+
+    if tag in series:
+        return tag
+    partner = TAG_RENAMES.get(tag) or next((old for old, new in TAG_RENAMES.items() if new == tag), None)
+    return partner if partner in series else None
+
+
 def _session_order(path: Path) -> tuple[int, str]:
     # events.out.tfevents.<unix time>.<host>.<pid>.<n>: the writer's start time orders the sessions
     # (file times do not survive every copy)
@@ -76,13 +88,16 @@ def load_curve_csv(path: str | Path, label: str) -> dict[str, list[tuple[int, fl
 
 
 def recent_mean(run_dir: str | Path, tag: str, window: int) -> float | None:
-    """Mean of ``tag`` over the last ``window`` logged iterations of the run; None when never logged."""
+    """Mean of ``tag`` (or its renamed partner, :func:`resolve_tag`) over the last ``window`` logged
+    iterations of the run; None when never logged."""
     if window < 1:
         raise ValueError(f"window must be >= 1, got {window}")
     try:
-        values = load_scalars(run_dir).get(tag)
+        series = load_scalars(run_dir)
     except FileNotFoundError:
         return None
+    key = resolve_tag(series, tag)
+    values = series[key] if key is not None else None
     if not values:
         return None
     last = [v for _, v in values[-window:]]

@@ -30,10 +30,10 @@ from torch import nn
 from rsl_rl.algorithms import Distillation
 from robot_rl.training.step_graph import (CapturedStep, HasCapturedStep, buffers_kept_in_place,
                                           make_optimizer_capturable, portable_optimizer_state)
-from robot_rl.training.rsl_rl_version import check_rsl_rl_version
+from robot_rl.training.rsl_rl_version import rsl_rl_major, update_result
 
-# this module subclasses rsl-rl 5.x internals: another major version fails here, saying what to install
-check_rsl_rl_version()
+# rsl-rl-lib 5.x or 6.x; another major version fails here, saying what to install
+RSL_RL_MAJOR = rsl_rl_major()
 
 
 class GraphedDistillation(HasCapturedStep, Distillation):
@@ -89,8 +89,9 @@ class GraphedDistillation(HasCapturedStep, Distillation):
         self.optimizer.step()
         self._loss_sum += per_step.detach().sum()
 
-    def update(self) -> dict[str, float]:
-        """Same contract as ``Distillation.update``: epochs over the stored rollout, the mean loss."""
+    def update(self):
+        """Same contract as the installed ``Distillation.update``: epochs over the stored rollout, the
+        mean loss (5.x), or the mean loss and the learning rate and student std (6.x)."""
         self.num_updates += 1
         self._bind()
         self._loss_sum.zero_()
@@ -103,7 +104,10 @@ class GraphedDistillation(HasCapturedStep, Distillation):
         count = self.num_learning_epochs * self.storage.num_transitions_per_env
         mean_behavior_loss = float(self._loss_sum) / count  # the one host read
         self.storage.clear()
-        return {"behavior": mean_behavior_loss}
+        stats = {"Optimizer/learning_rate": self.learning_rate}
+        if RSL_RL_MAJOR >= 6 and self.student.distribution is not None:  # as 6.x's update (a host read)
+            stats["Model/mean_policy_std"] = self.student.output_std.mean().item()
+        return update_result({"behavior": mean_behavior_loss}, stats)
 
     def save(self) -> dict:
         """rsl-rl's checkpoint, with the optimiser state in the form plain Distillation loads."""

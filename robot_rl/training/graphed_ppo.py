@@ -35,10 +35,10 @@ from rsl_rl.algorithms import PPO
 from robot_rl.training.sampling import make_sampling_host_free
 from robot_rl.training.step_graph import (CapturedStep, HasCapturedStep, buffers_kept_in_place,
                                           make_optimizer_capturable, portable_optimizer_state)
-from robot_rl.training.rsl_rl_version import check_rsl_rl_version
+from robot_rl.training.rsl_rl_version import rsl_rl_major, update_result
 
-# this module subclasses rsl-rl 5.x internals: another major version fails here, saying what to install
-check_rsl_rl_version()
+# rsl-rl-lib 5.x or 6.x; another major version fails here, saying what to install
+RSL_RL_MAJOR = rsl_rl_major()
 
 
 class GraphedPPO(HasCapturedStep, PPO):
@@ -191,8 +191,9 @@ class GraphedPPO(HasCapturedStep, PPO):
 
     # ---- rsl-rl's interface ------------------------------------------------------------------
 
-    def update(self) -> dict[str, float]:
-        """Same contract as ``PPO.update``: optimise on the stored rollout, return the mean losses."""
+    def update(self):
+        """Same contract as the installed ``PPO.update``: optimise on the stored rollout, return the
+        mean losses (5.x), or the mean losses and the learning rate and policy std (6.x)."""
         self._bind()
         self._advantages.copy_(self.storage.advantages.flatten(0, 1))  # re-allocated by compute_returns
         mini = self._idx.numel()
@@ -208,10 +209,14 @@ class GraphedPPO(HasCapturedStep, PPO):
             self.actor.update_normalization(obs)
             self.critic.update_normalization(obs)
         num_updates = self.num_learning_epochs * self.num_mini_batches
-        *sums, lr = torch.cat([self._loss_sums / num_updates, self._lr.view(1)]).tolist()  # the one host read
+        std = self.actor.output_std.mean().view(1)  # 6.x logs it from the update's stats
+        *sums, lr, mean_std = torch.cat([self._loss_sums / num_updates, self._lr.view(1), std]).tolist()  # the one host read
         self.learning_rate = lr
         self.storage.clear()
-        return {"value": sums[0], "surrogate": sums[1], "entropy": sums[2]}
+        # 6.x logs the entropy loss (minus the mean entropy) under "entropy", 5.x the mean entropy
+        entropy = -sums[2] if RSL_RL_MAJOR >= 6 else sums[2]
+        return update_result({"value": sums[0], "surrogate": sums[1], "entropy": entropy},
+                             {"Optimizer/learning_rate": lr, "Model/mean_policy_std": mean_std})
 
     def save(self) -> dict:
         """rsl-rl's checkpoint, with the optimiser state in the portable form plain PPO loads."""

@@ -71,7 +71,8 @@ def compare_learners(build, fill_rollout, parameters, device: str = "cpu", updat
                      before_update=None, report=None, **build_kwargs) -> dict:
     """rsl-rl's learner and its graphed twin (``build(graphed, device, **build_kwargs)``), each
     given the same ``updates`` rollouts and updated; their losses, capture state and weights.
-    ``before_update(u)`` runs before update ``u`` of each; ``report(alg)`` adds per-learner figures."""
+    ``before_update(u)`` runs before update ``u`` of each; ``report(alg)`` adds per-learner figures.
+    The last update's losses and (rsl-rl-lib 6.x) stats are kept per learner."""
     algs = {name: build(name == "graphed", device, **build_kwargs) for name in ("rsl_rl", "graphed")}
     start = parameters(algs["rsl_rl"])
     out = {"device": device, "updates": updates}
@@ -80,12 +81,17 @@ def compare_learners(build, fill_rollout, parameters, device: str = "cpu", updat
             fill_rollout(alg, seed=2 + 10 * u)
             if before_update is not None:
                 before_update(u)
-            losses = alg.update()
-        out[name] = {"losses": losses, "captured": getattr(alg, "_graph", None) is not None,
+            losses, stats = split_update_result(alg.update())
+        out[name] = {"losses": losses, "stats": stats, "captured": getattr(alg, "_graph", None) is not None,
                      "capture_error": getattr(alg, "capture_error", None), **(report(alg) if report else {})}
     out.update(weight_differences(start, parameters(algs["rsl_rl"]), parameters(algs["graphed"])))
     out["algorithms"] = algs
     return out
+
+
+def split_update_result(result) -> tuple[dict[str, float], dict[str, float]]:
+    """(losses, stats) of an ``update``: rsl-rl-lib 6.x returns both, 5.x the losses only."""
+    return result if isinstance(result, tuple) else (result, {})
 
 
 def continue_from_checkpoint(algs, fill_rollout, parameters, before_update=None) -> list[list[torch.Tensor]]:

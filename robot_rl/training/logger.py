@@ -1,6 +1,6 @@
 """rsl-rl's training logger with its per-step bookkeeping kept on the device.
 
-rsl-rl's ``Logger.process_env_step`` finds the finished episodes with ``nonzero()`` and copies
+rsl-rl-lib 5.x's ``Logger.process_env_step`` finds the finished episodes with ``nonzero()`` and copies
 their returns and lengths to the host at every env step: three host syncs per step, each of
 which drains the GPU queue and makes the next step's Python wait for the GPU. A training run
 then collects slower than ``runner.learn`` without a log folder (which skips that bookkeeping):
@@ -10,6 +10,8 @@ Here a step only adds to the running sums and keeps the done mask and the sums a
 the device. The finished episodes are read once per iteration, just before ``log()``, in
 rsl-rl's order (step by step, env ids ascending), so ``rewbuffer`` / ``lenbuffer`` and the
 logged "Mean reward" / "Mean episode length" are exactly rsl-rl's (``tests/test_logger.py``).
+rsl-rl-lib 6.x keeps that bookkeeping on the device itself (the same scheme: per-step sums and done
+masks, read once per log), so under 6.x only the extras below are changed.
 
 The episode extras (reward terms, terrain levels, curriculum values: ~40 keys, one dict per env
 step) are reduced the same way. rsl-rl's ``log`` builds each key's mean on the device from one
@@ -24,22 +26,32 @@ from __future__ import annotations
 import torch
 
 from rsl_rl.utils.logger import Logger
-from robot_rl.training.rsl_rl_version import check_rsl_rl_version
+from robot_rl.training.rsl_rl_version import rsl_rl_major
 
-# this module subclasses rsl-rl 5.x internals: another major version fails here, saying what to install
-check_rsl_rl_version()
+# rsl-rl-lib 5.x or 6.x; another major version fails here, saying what to install
+RSL_RL_MAJOR = rsl_rl_major()
 
 
 class DeviceEpisodeLogger(Logger):
-    """``rsl_rl.utils.logger.Logger`` with one host read per iteration instead of three per step."""
+    """``rsl_rl.utils.logger.Logger`` with one host read per iteration instead of three per step (5.x)
+    and the episode extras reduced in one read per iteration instead of one per key (5.x and 6.x)."""
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         # per env step since the last flush: (done [num_envs] bool, return sum, length), on the device
         self._pending: list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = []
 
-    def process_env_step(self, rewards: torch.Tensor, dones: torch.Tensor, extras: dict,
-                         intrinsic_rewards: torch.Tensor | None = None) -> None:
+    def process_env_step(self, *args, **kwargs) -> None:
+        """rsl-rl's signature of the installed major version: ``(rewards, dones, extras,
+        intrinsic_rewards=None)`` under 5.x, ``(dones, extras, step_dict)`` under 6.x (whose own
+        bookkeeping is already on the device)."""
+        if RSL_RL_MAJOR >= 6:
+            super().process_env_step(*args, **kwargs)
+        else:
+            self._process_env_step_5x(*args, **kwargs)
+
+    def _process_env_step_5x(self, rewards: torch.Tensor, dones: torch.Tensor, extras: dict,
+                             intrinsic_rewards: torch.Tensor | None = None) -> None:
         if self.writer is None:
             return
         if intrinsic_rewards is not None:  # RND's extra buffers: rsl-rl's own path

@@ -24,6 +24,7 @@ from robot_rl.sim import resolve_device
 from robot_rl.training.agent_cfg import AgentCfg, resolve_auto_flags, to_rsl_rl
 from robot_rl.training.checkpoints import resolve_checkpoint
 from robot_rl.training.distributed import configure_for_rank
+from robot_rl.training.rsl_rl_version import set_next_iteration
 from robot_rl.training.runners import ENV_STATE_KEY, BCRunner, PPORunner
 from robot_rl.training.sampling import make_sampling_host_free
 
@@ -229,8 +230,8 @@ def train(cfg: TrainCfg, on_run_dir=None) -> Path | None:
         else:
             log.warning("%s keeps no env state (written before checkpoints did): the terrain curriculum "
                         "starts again from its initial level", ckpt)
-        start_it = runner.current_learning_iteration + 1
-        runner.current_learning_iteration = start_it
+        start_it = runner.current_learning_iteration + 1  # the checkpoint's iteration was complete
+        set_next_iteration(runner, start_it)
         # step-driven curricula (the finetune's noise ramp) go on where the run stopped
         env.common_step_counter = start_it * cfg.agent.num_steps_per_env
         env.curriculum_manager.update()
@@ -241,7 +242,7 @@ def train(cfg: TrainCfg, on_run_dir=None) -> Path | None:
         # checkpoint and loads its actor as the teacher.
         load_cfg = {"actor": True, "critic": True} if cfg.agent.runner == "ppo" else None
         runner.load(str(ckpt), load_cfg=load_cfg, strict=True, map_location=str(env.device))
-        runner.current_learning_iteration = 0
+        set_next_iteration(runner, 0)  # a new run from loaded weights: iteration 0, not the checkpoint's
         log.info("initialised weights from %s", ckpt)
     freeze_loaded_normalizers(runner, cfg.agent)
     remaining = cfg.agent.max_iterations - start_it
