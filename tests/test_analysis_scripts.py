@@ -71,6 +71,28 @@ def test_plot_training_draws_two_runs_into_one_figure(tmp_path):
         plot.main([str(tmp_path / "a"), "--also", "no-label", "--out", str(out)])
 
 
+def test_a_run_of_rsl_rl_5x_and_one_of_6x_share_the_renamed_tags(tmp_path):
+    """rsl-rl-lib 6.x writes Train/mean_reward as Training/mean_reward: one tag list reads both runs,
+    each under its own name, and the pipeline's reader finds either."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    from robot_rl.training.curves import recent_mean
+
+    for name, tag in (("five", "Train/mean_reward"), ("six", "Training/mean_reward")):
+        with SummaryWriter(log_dir=str(tmp_path / name)) as writer:
+            for step in range(4):
+                writer.add_scalar(tag, step + (0.5 if name == "six" else 0.0), step)
+    out = tmp_path / "both.png"
+    assert _script("plot_training").main([str(tmp_path / "five"), "--label", "5x", "--also", f"6x={tmp_path / 'six'}",
+                                          "--out", str(out), "--tags", "Training/mean_reward"]) == 0
+    rows = out.with_suffix(".csv").read_text().splitlines()
+    assert rows[0] == "step,5x:Train/mean_reward,6x:Train/mean_reward"  # the first run's name for the column
+    assert rows[1:] == [f"{step},{step:g},{step + 0.5:g}" for step in range(4)]
+    assert recent_mean(tmp_path / "six", "Train/mean_reward", 2) == pytest.approx(3.0)
+    assert recent_mean(tmp_path / "five", "Training/mean_reward", 2) == pytest.approx(2.5)
+    assert recent_mean(tmp_path / "five", "Episode/distance_m", 2) is None
+
+
 def test_plot_training_reads_a_run_back_from_its_csv(tmp_path):
     """``--also LABEL=FILE.csv``: a run whose events are gone is redrawn from the CSV a figure left."""
     from torch.utils.tensorboard import SummaryWriter

@@ -24,10 +24,12 @@ from functools import lru_cache
 from importlib import metadata
 
 SUPPORTED_MAJORS = (5, 6)
-"""The rsl-rl-lib major versions robot_rl's subclasses follow (pyproject: ``rsl-rl-lib>=5.0,<7``)."""
+"""The rsl-rl-lib major versions robot_rl's subclasses follow. pyproject still installs 5.x, what every
+result was trained with, until 6.x is checked on the GPU (``scripts/device_rsl_rl6_check.sh``); CI
+runs the rsl-rl-sensitive tests under both (``tests/test_rsl_rl_other_major.py``)."""
 
 REQUIREMENT = "rsl-rl-lib>=5.0,<7"
-"""What to install, as pip spells it."""
+"""What works, as pip spells it (the error for another major version names it)."""
 
 TAG_RENAMES = {
     "Train/mean_reward": "Training/mean_reward",
