@@ -13,7 +13,7 @@ the terminations counted. ``key=value`` arguments
 override the checkpoint's run config (e.g. solver settings, to see their effect on a walking
 policy's contacts). ``--noise`` adds
 Gaussian noise of that std to the deterministic action, as PPO's sampling does in training
-(``--noise policy``: the checkpoint's own per-action std, logged as ``Policy/mean_std``). Runs on the CPU by default (``--device``).
+(``--noise policy``: the checkpoint's own per-action std, logged as ``Policy/mean_std``, under rsl-rl-lib 6.x ``Model/mean_policy_std``). Runs on the CPU by default (``--device``).
 """
 
 from __future__ import annotations
