@@ -4,8 +4,9 @@
         --tags Train/mean_reward Train/mean_episode_length Episode_Reward/clf Episode/distance_m
 
 A tag that names a series exactly selects that series alone (a tag rsl-rl-lib 6.x renamed, such as
-``Train/mean_reward`` -> ``Training/mean_reward``, also selects it under the other name, so one tag list
-serves runs of either version); otherwise it selects every series it is a substring of. With none given a default set is plotted. ``--csv-all`` writes every scalar to the CSV.
+``Train/mean_reward`` -> ``Training/mean_reward``, also selects it under the other name, so one tag
+list serves runs of either version); otherwise it selects every series it is a substring of. With
+none given a default set is plotted. ``--csv-all`` writes every scalar to the CSV.
 ``--label`` names the run and ``--also LABEL=RUN_DIR`` (repeatable) draws other runs' series of the
 same tags into the same panels, e.g. an ablation's teacher against the proposed one; the CSV then
 has one row per iteration and a ``<label>:<tag>`` column per run and series. ``--also LABEL=FILE.csv``
@@ -57,10 +58,12 @@ def main(argv=None) -> int:
         p.error("every run needs its own label (--label for the first)")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    # a full tag selects its series, under the name of this run's rsl-rl version (resolve_tag);
-    # any other tag every series it is a substring of
-    chosen = [t for want in args.tags
-              for t in ([resolve_tag(series, want)] if resolve_tag(series, want) else [s for s in sorted(series) if want in s])]
+    chosen = []
+    for want in args.tags:
+        # a full tag selects its series, under the name this run's rsl-rl version gave it
+        # (resolve_tag); any other tag every series it is a substring of
+        exact = resolve_tag(series, want)
+        chosen += [exact] if exact else [t for t in sorted(series) if want in t]
     chosen = list(dict.fromkeys(chosen))
     if not chosen:
         print(f"none of {args.tags} found; available: {sorted(series)}", file=sys.stderr)
