@@ -8,7 +8,7 @@ import pytest
 
 from robot_rl.training import rsl_rl_version
 from robot_rl.training.rsl_rl_version import (REQUIREMENT, TAG_RENAMES, check_rsl_rl_version, rsl_rl_major,
-                                              set_next_iteration, tag, update_result)
+                                              set_next_iteration, update_result)
 
 
 def test_the_installed_release_is_accepted():
@@ -66,12 +66,10 @@ def test_the_next_iteration_is_where_each_version_starts_learning(monkeypatch, m
 
 
 @pytest.mark.parametrize("major", [5, 6])
-def test_update_results_and_tags_follow_the_version(monkeypatch, major):
+def test_update_results_follow_the_version(monkeypatch, major):
     monkeypatch.setattr(rsl_rl_version, "rsl_rl_major", lambda: major)
     losses, stats = {"value": 1.0}, {"Optimizer/learning_rate": 1e-3}
     assert update_result(losses, stats) == (losses if major == 5 else (losses, stats))
-    assert tag("Train/mean_reward") == ("Train/mean_reward" if major == 5 else "Training/mean_reward")
-    assert tag("Episode_Reward/clf") == "Episode_Reward/clf"  # the env's tags are robot_rl's own
 
 
 def test_the_renamed_tags_are_the_ones_the_installed_rsl_rl_writes():

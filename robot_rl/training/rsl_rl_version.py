@@ -83,11 +83,6 @@ def rsl_rl_major() -> int:
     return 6 if "step_dict" in inspect.signature(Logger.process_env_step).parameters else 5
 
 
-def tag(name_5x: str) -> str:
-    """The tensorboard tag the installed rsl-rl writes for the series 5.x calls ``name_5x``."""
-    return TAG_RENAMES.get(name_5x, name_5x) if rsl_rl_major() >= 6 else name_5x
-
-
 def update_result(losses: dict[str, float], stats: dict[str, float]):
     """What an algorithm's ``update`` returns under the installed rsl-rl: ``losses`` (5.x) or
     ``(losses, stats)`` (6.x, whose logger writes each stat under its full tag)."""
