@@ -130,6 +130,26 @@ def test_tracking_trace_and_plot_from_a_reference(run_dir, tmp_path):
     assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_before_step_sees_each_world_last_state_before_its_ending(run_dir):
+    """The hook's ``where(finished, kept, current)`` pelvis x is the one the distance is measured from."""
+    loaded = load_policy(run_dir, "cpu")
+    env = ManagerBasedRLEnv(evaluation_env_cfg(loaded.run_cfg.env, 3, TerrainType.FLAT_STONES, 0.5,
+                                               max_time_s=1.0), device="cpu")
+    calls, kept = [], env.robot.root_pos_w[:, 0].clone()
+
+    def before_step(env, finished):
+        nonlocal kept
+        assert not calls or bool((finished >= calls[-1]).all()), "a finished world came back"
+        calls.append(finished.clone())
+        kept = torch.where(finished, kept, env.robot.root_pos_w[:, 0])
+
+    out = run_first_episodes(env, loaded.policy, track_env=None, before_step=before_step)
+    spawn_x = env.terrain.table.spawn_pos_w[:, 0]
+    env.close()
+    assert len(calls) == out["steps"] and not bool(calls[0].any())
+    torch.testing.assert_close(kept - spawn_x, out["distance_m"])
+
+
 def test_cli_evaluate(run_dir, tmp_path, capsys):
     rc = cli_main(["evaluate", f"baseline={run_dir}", "--terrains", "height", "--difficulties", "high=1.0",
                    "--num-envs", "2", "--device", "cpu", "--out", str(tmp_path), "--no-plots"])

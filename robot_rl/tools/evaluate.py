@@ -27,7 +27,7 @@ import logging
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import torch
 
@@ -114,8 +114,14 @@ class CaseResult:
 
 
 def run_first_episodes(env: ManagerBasedRLEnv, policy: torch.nn.Module, track_env: int | None = 0,
-                       max_steps: int | None = None) -> dict:
+                       max_steps: int | None = None,
+                       before_step: Callable[[ManagerBasedRLEnv, torch.Tensor], None] | None = None) -> dict:
     """Step all worlds with ``policy`` until each has ended its first episode.
+
+    ``before_step(env, finished)``, if given, is called before every control step with the [N] bool
+    of worlds whose first episode has already ended: a world's state seen there in the call before
+    its ending step is its last one (at the ending step the env has already reset it), so a caller
+    that keeps ``where(finished, kept, current)`` ends with each world's state just before its ending.
 
     Returns per-world ``success`` [N] bool, ``outcome`` [N] (list of cause names), ``episode_s`` [N],
     ``distance_m`` [N] (pelvis x progress at the last step before the ending), the number of
@@ -157,6 +163,8 @@ def run_first_episodes(env: ManagerBasedRLEnv, policy: torch.nn.Module, track_en
     steps = 0
     with torch.inference_mode():
         for k in range(1, max_steps + 1):
+            if before_step is not None:
+                before_step(env, finished)
             actions = policy(obs)
             obs, _, dones, extras = vec.step(actions)
             steps = k
