@@ -156,3 +156,22 @@ def test_warp_and_plain_mujoco_agree_step_by_step_to_rounding():
     for r in rows:
         assert 0 < r["c_vs_perturbed_c"] < 1e-4 and r["ncon_c"] > 0
         assert r["warp_vs_c"] < 10 * r["c_vs_perturbed_c"], r
+
+
+def test_stall_diagnostics_reports_each_failed_world_with_its_timeline(capsys):
+    # a 1.5 s time limit: every world's first episode ends unfinished ('time_limit', a failure)
+    assert _script("stall_diagnostics").main([str(STUDENT), "--num-envs", "2", "--max-time-s", "1.5",
+                                              "--timeline-s", "0.6", "--timeline-every-s", "0.2"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert any("2 worlds" in ln and "time_limit 2" in ln for ln in lines)
+    rows = {int(ln.split()[0]): ln.split() for ln in lines if ln.split()[1:2] == ["time_limit"]}
+    assert sorted(rows) == [0, 1]
+    for w, row in rows.items():
+        t, x, stance = float(row[2]), float(row[3]), int(row[4])
+        assert 1.3 <= t <= 1.5 and stance >= 0 and 0.2 <= float(row[8]) <= 0.5  # T_s within its bounds
+        timeline = lines[lines.index(f"world {w} (time_limit), every 0.2 s: t x v_x stance T_s phase") + 1:][:4]
+        # the timeline ends at the world's last step before its ending, the state the table row shows
+        last = timeline[-1].split()
+        assert float(last[0]) == pytest.approx(t, abs=0.05) and float(last[1]) == pytest.approx(x, abs=0.006)
+    with pytest.raises(SystemExit):  # no planner: no stance stone to read
+        _script("stall_diagnostics").main([str(BASELINE), "--num-envs", "1", "--max-time-s", "0.1"])
