@@ -7,11 +7,12 @@ Runs the evaluation protocol of ``robot-rl evaluate`` (same env, courses and fir
 the same ``--seed`` gives the same endings) and, for every world, keeps the planner state of its
 last control step before its first ending: the stance foothold index, the rise from the stance
 stone to the next one and to the one after it (table ``footholds_w`` z differences) [m], the
-forward gap to the next stone [m] and the step time ``T_s`` [s]; with ``--timeline-s``, each
-failed world's last seconds (pelvis x progress, v_x, stance index, ``T_s``, phase). Prints, per ending cause, those
-values for the failed worlds and, for comparison, how the same quantities are distributed over
-every stone pair of the successful worlds' courses, so one can see whether e.g. ``stalled`` worlds
-stop in front of the largest step-ups.
+forward gap to the next stone [m] and the step time ``T_s`` [s]. Prints one row per failed world
+with its ending cause and, with ``--timeline-s``, its last seconds (pelvis x progress, v_x, stance
+index, ``T_s``, phase); then, for comparison, how rise and gap are distributed over every pair of
+neighbouring stones of the successful worlds' courses, so one can see whether e.g. ``stalled``
+worlds stop in front of the largest step-ups. The timelines keep five floats per world and control
+step on the host (~250 MB for 4096 worlds over 60 s), copied every step: a diagnostic, not fast.
 """
 
 from __future__ import annotations
@@ -46,7 +47,9 @@ def main(argv=None) -> int:
                              lin_vel_x=args.vx, max_time_s=args.max_time_s, randomization=True, seed=args.seed)
     env = ManagerBasedRLEnv(cfg, device=args.device)
     if env.reference is None:
+        env.close()
         raise SystemExit(f"{args.checkpoint}: its task has no planner; nothing to read the stance stone from")
+    num_stones = cfg.terrain.num_stones
     n = env.num_envs
     kept = {"stance_index": torch.zeros(n, dtype=torch.long), "T_s": torch.zeros(n),
             "x": torch.zeros(n), "t": torch.zeros(n)}
@@ -102,11 +105,12 @@ def main(argv=None) -> int:
                 print(f"    {k * env.step_dt:5.1f} {xw:6.2f} {vw:+5.2f} {int(iw):3d} {tw:5.3f} {sw:4.2f}")
     ok = out["success"]
     if ok.any():
-        # every consecutive stone pair of the successful worlds' courses (stones 1 .. M-2)
-        dz = (z[ok, 2:] - z[ok, 1:-1]).flatten()
-        dx = (x[ok, 2:] - x[ok, 1:-1]).flatten()
+        # neighbouring stones of the successful worlds' courses: footholds 1 .. num_stones (0 is the
+        # spawn spot, the ones after the last stone lie on the end platform)
+        dz = (z[ok, 2:num_stones + 1] - z[ok, 1:num_stones]).flatten()
+        dx = (x[ok, 2:num_stones + 1] - x[ok, 1:num_stones]).flatten()
         q = torch.tensor([0.05, 0.5, 0.95, 1.0])
-        print("successful courses, all stone pairs: rise quantiles (5/50/95/100 %) "
+        print("successful courses, neighbouring stones: rise quantiles (5/50/95/100 %) "
               + " ".join(f"{v:+.3f}" for v in torch.quantile(dz, q).tolist())
               + ", |rise| " + " ".join(f"{v:.3f}" for v in torch.quantile(dz.abs(), q).tolist())
               + ", gap " + " ".join(f"{v:.3f}" for v in torch.quantile(dx, q).tolist()))
