@@ -51,8 +51,6 @@ def main(argv=None) -> int:
         raise SystemExit(f"{args.checkpoint}: its task has no planner; nothing to read the stance stone from")
     num_stones = cfg.terrain.num_stones
     n = env.num_envs
-    kept = {"stance_index": torch.zeros(n, dtype=torch.long), "T_s": torch.zeros(n),
-            "x": torch.zeros(n), "t": torch.zeros(n)}
     footholds = env.terrain.table.footholds_w.clone().cpu()  # [N, M, 3]: the courses stay until a reset
     history: list[torch.Tensor] = []  # per control step [N, 5]: x [m], v_x [m/s], stance index, T_s [s], phase
 
@@ -61,22 +59,23 @@ def main(argv=None) -> int:
         history.append(torch.stack([env.robot.root_pos_w[:, 0] - env.terrain.table.spawn_pos_w[:, 0],
                                     env.robot.root_lin_vel_w[:, 0], pl.stance_index.float(), pl.output.T_s,
                                     pl.output.phase], dim=-1).cpu())
-        now = {"stance_index": pl.stance_index, "T_s": pl.output.T_s,
-               "x": env.robot.root_pos_w[:, 0] - env.terrain.table.spawn_pos_w[:, 0],
-               "t": env.episode_length_buf.float() * env.step_dt}
-        keep = finished.cpu()
-        for key, value in now.items():
-            kept[key] = torch.where(keep, kept[key], value.detach().cpu().to(kept[key].dtype))
 
     try:
         out = run_first_episodes(env, loaded.policy, track_env=None, before_step=before_step)
     finally:
         env.close()
 
+    # history[k] is the state before control step k + 1; a world that ended at step e (1-based, its
+    # episode_s = e * dt) was last seen in history[e - 1]
+    hist = torch.stack(history, dim=1)  # [N, steps, 5]
+    last_k = (out["episode_s"] / env.step_dt).round().long() - 1  # [N]
+    rows = torch.arange(n)
+    last = hist[rows, last_k]  # [N, 5]
+    kept = {"x": last[:, 0], "stance_index": last[:, 2].long(), "T_s": last[:, 3], "t": last_k * env.step_dt}
+
     m = footholds.shape[1]
     z, x = footholds[..., 2], footholds[..., 0]
     i = kept["stance_index"].clamp(max=m - 3)
-    rows = torch.arange(n)
     rise1 = z[rows, i + 1] - z[rows, i]
     rise2 = z[rows, i + 2] - z[rows, i + 1]
     gap1 = x[rows, i + 1] - x[rows, i]
@@ -91,13 +90,12 @@ def main(argv=None) -> int:
             continue
         print(f"{w:5d} {outcome[w]:>20} {kept['t'][w]:6.1f} {kept['x'][w]:6.2f} {int(kept['stance_index'][w]):6d} "
               f"{rise1[w]:+6.3f} {rise2[w]:+6.3f} {gap1[w]:6.3f} {kept['T_s'][w]:5.3f}")
-    if args.timeline_s > 0 and history:
-        hist = torch.stack(history, dim=1)  # [N, steps, 5]
+    if args.timeline_s > 0:
         every = max(1, round(args.timeline_every_s / env.step_dt))
         for w in range(n):
             if out["success"][w]:
                 continue
-            end = int(round(float(kept["t"][w]) / env.step_dt))
+            end = int(last_k[w])
             start = max(0, end - round(args.timeline_s / env.step_dt))
             print(f"world {w} ({outcome[w]}), every {args.timeline_every_s} s: t x v_x stance T_s phase")
             for k in range(start, end + 1, every):
