@@ -13,19 +13,103 @@ index, ``T_s``, phase); then, for comparison, how rise and gap are distributed o
 neighbouring stones of the successful worlds' courses, so one can see whether e.g. ``stalled``
 worlds stop in front of the largest step-ups. The timelines keep five floats per world and control
 step on the host (~250 MB for 4096 worlds over 60 s), copied every step: a diagnostic, not fast.
+
+The last table is the failure hazard by rise: every stone a world stood on (its stance index at some
+control step before its ending) is one visit, and a visit fails when the world's first episode ended
+there; visits and failures are counted per bin of the rise to the next foothold, with a Wilson 95 %
+interval of the failure rate. That conditions on what the robots met, where the quantiles above
+only describe the courses. ``--json PATH`` writes every visit (rise, gap, stone, failed) so that runs
+with other seeds can be pooled without simulating again:
+
+    python scripts/stall_diagnostics.py --pool seed7.json seed8.json ...
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
+from pathlib import Path
 
 import torch
+
+RISE_BIN_EDGES = (-0.06, -0.03, 0.0, 0.03, 0.06, 0.10)
+"""Inner edges of the rise bins of the hazard table [m]; the outer bins are open."""
+
+
+def wilson_interval(failures: int, trials: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a binomial rate (95 % for ``z = 1.96``); (0, 1) for no trials."""
+    if trials == 0:
+        return 0.0, 1.0
+    p = failures / trials
+    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def stone_visits(stance_hist: torch.Tensor, last_k: torch.Tensor, success: torch.Tensor,
+                 footholds: torch.Tensor) -> dict[str, torch.Tensor]:
+    """Every (world, stone) a world stood on before its first ending, with the course around it.
+
+    ``stance_hist [N, steps]`` stance foothold index before each control step, ``last_k [N]`` the
+    world's last step before its ending, ``success [N]`` bool, ``footholds [N, M, 3]`` the courses
+    (world frame, m). Returns flat tensors over the visits: ``world``, ``stone``, ``rise`` (z of the
+    next foothold minus this one's, m), ``gap`` (their x difference, m) and ``failed`` (the world's
+    episode ended on this stone, not a success). Stones whose next foothold lies beyond the table
+    (the last one) are left out.
+    """
+    n, steps = stance_hist.shape
+    m = footholds.shape[1]
+    k = torch.arange(steps).unsqueeze(0)
+    rows = torch.arange(n)
+    final = stance_hist[rows, last_k].long()  # [N] stance index at the last step
+    # steps after a world's ending repeat its last stance, so they add no visit
+    seen = torch.where(k <= last_k.unsqueeze(1), stance_hist.long(), final.unsqueeze(1)).clamp(0, m - 1)
+    visited = torch.zeros(n, m, dtype=torch.bool).scatter_(1, seen, True)
+    failed = torch.zeros(n, m, dtype=torch.bool)
+    failed[rows[~success], final[~success]] = True
+    visited[:, m - 1] = False
+    w, i = visited.nonzero(as_tuple=True)
+    z, x = footholds[..., 2], footholds[..., 0]
+    return {"world": w, "stone": i, "rise": z[w, i + 1] - z[w, i], "gap": x[w, i + 1] - x[w, i],
+            "failed": failed[w, i]}
+
+
+def print_hazard(rise: torch.Tensor, failed: torch.Tensor, title: str) -> None:
+    """The failure rate per visit in bins of the rise to the next stone, with Wilson 95 % intervals."""
+    edges = torch.tensor(RISE_BIN_EDGES, dtype=rise.dtype)
+    b = torch.bucketize(rise, edges, right=True)
+    names = [f"< {RISE_BIN_EDGES[0]:+.2f}"] + [f"{lo:+.2f}..{hi:+.2f}" for lo, hi in
+                                                zip(RISE_BIN_EDGES[:-1], RISE_BIN_EDGES[1:])] + [f">= {RISE_BIN_EDGES[-1]:+.2f}"]
+    print(f"{title}: failure hazard per stone visit by rise to the next foothold [m]")
+    print(f"{'rise':>13} {'visits':>7} {'failed':>6} {'per 1000':>8} {'95 % interval':>15}")
+    for j, name in enumerate(names):
+        sel = b == j
+        trials, fails = int(sel.sum()), int(failed[sel].sum())
+        lo, hi = wilson_interval(fails, trials)
+        rate = 1000 * fails / trials if trials else float("nan")
+        print(f"{name:>13} {trials:7d} {fails:6d} {rate:8.2f}   {1000 * lo:5.2f}..{1000 * hi:6.2f}")
+    print(f"{'all':>13} {rise.numel():7d} {int(failed.sum()):6d}")
+
+
+def pool(paths: list[str]) -> int:
+    """Print the hazard table of the visits of several ``--json`` files (e.g. one per seed)."""
+    rises, fails, seeds = [], [], []
+    for path in paths:
+        data = json.loads(Path(path).read_text())
+        rises.append(torch.tensor(data["visits"]["rise"], dtype=torch.float64))
+        fails.append(torch.tensor(data["visits"]["failed"], dtype=torch.bool))
+        seeds.append(f"{data['checkpoint']} {data['terrain']} d={data['difficulty']} seed {data['seed']} "
+                     f"({data['num_envs']} worlds, {data['num_failed']} failed)")
+    print("\n".join(seeds))
+    print_hazard(torch.cat(rises), torch.cat(fails), f"{len(paths)} runs pooled")
+    return 0
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("checkpoint")
+    p.add_argument("checkpoint", nargs="?", help="a model_<it>.pt or a run folder (not with --pool)")
     p.add_argument("--terrain", default="height", help="terrain name (robot-rl evaluate --terrains)")
     p.add_argument("--difficulty", type=float, default=0.5)
     p.add_argument("--num-envs", type=int, default=64)
@@ -36,7 +120,16 @@ def main(argv=None) -> int:
     p.add_argument("--timeline-s", type=float, default=6.0,
                    help="print each failed world's last seconds (0: no timelines)")
     p.add_argument("--timeline-every-s", type=float, default=0.2, help="timeline sampling [s]")
+    p.add_argument("--json", default=None, help="write the run's stone visits here (for --pool)")
+    p.add_argument("--pool", nargs="+", default=None, metavar="JSON",
+                   help="no simulation: print the hazard table of these --json files together")
     args = p.parse_args(argv)
+    if args.pool:
+        if args.checkpoint:
+            p.error("--pool reads --json files; leave the checkpoint out")
+        return pool(args.pool)
+    if not args.checkpoint:
+        p.error("a checkpoint is needed (or --pool with --json files)")
 
     from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
     from robot_rl.tools.evaluate import run_first_episodes
@@ -112,6 +205,17 @@ def main(argv=None) -> int:
               + " ".join(f"{v:+.3f}" for v in torch.quantile(dz, q).tolist())
               + ", |rise| " + " ".join(f"{v:.3f}" for v in torch.quantile(dz.abs(), q).tolist())
               + ", gap " + " ".join(f"{v:.3f}" for v in torch.quantile(dx, q).tolist()))
+    visits = stone_visits(hist[..., 2], last_k, ok, footholds)
+    print_hazard(visits["rise"], visits["failed"], f"seed {args.seed}")
+    if args.json:
+        record = {"checkpoint": str(args.checkpoint), "terrain": args.terrain, "difficulty": args.difficulty,
+                  "seed": args.seed, "num_envs": n, "num_failed": int((~ok).sum()),
+                  "visits": {key: [round(v, 4) for v in val.tolist()] if val.is_floating_point() else val.tolist()
+                             for key, val in visits.items()}}
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(args.json).with_suffix(".tmp")
+        tmp.write_text(json.dumps(record))
+        tmp.replace(args.json)
     return 0
 
 

@@ -158,10 +158,12 @@ def test_warp_and_plain_mujoco_agree_step_by_step_to_rounding():
         assert r["warp_vs_c"] < 10 * r["c_vs_perturbed_c"], r
 
 
-def test_stall_diagnostics_reports_each_failed_world_with_its_timeline(capsys):
+def test_stall_diagnostics_reports_each_failed_world_with_its_timeline(tmp_path, capsys):
     # a 1.5 s time limit: every world's first episode ends unfinished ('time_limit', a failure)
+    visits_json = tmp_path / "visits.json"
     assert _script("stall_diagnostics").main([str(STUDENT), "--num-envs", "2", "--max-time-s", "1.5",
-                                              "--timeline-s", "0.6", "--timeline-every-s", "0.2"]) == 0
+                                              "--timeline-s", "0.6", "--timeline-every-s", "0.2",
+                                              "--json", str(visits_json)]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert any("2 worlds" in ln and "time_limit 2" in ln for ln in lines)
     rows = {int(ln.split()[0]): ln.split() for ln in lines if ln.split()[1:2] == ["time_limit"]}
@@ -173,5 +175,39 @@ def test_stall_diagnostics_reports_each_failed_world_with_its_timeline(capsys):
         # the timeline ends at the world's last step before its ending, the state the table row shows
         last = timeline[-1].split()
         assert float(last[0]) == pytest.approx(t, abs=0.05) and float(last[1]) == pytest.approx(x, abs=0.006)
+    # the visits: every world failed once, on the stone its row shows
+    visits = json.loads(visits_json.read_text())["visits"]
+    failed_at = sorted((w, i) for w, i, f in zip(visits["world"], visits["stone"], visits["failed"]) if f)
+    assert failed_at == [(w, int(rows[w][4])) for w in (0, 1)]
+    assert all(i <= int(rows[w][4]) for w, i in zip(visits["world"], visits["stone"]))
+    # pooling the file twice doubles every count of the table
+    assert _script("stall_diagnostics").main(["--pool", str(visits_json), str(visits_json)]) == 0
+    total = [ln.split() for ln in capsys.readouterr().out.splitlines() if ln.split()[:1] == ["all"]]
+    assert total == [["all", str(2 * len(visits["world"])), "4"]]
     with pytest.raises(SystemExit):  # no planner: no stance stone to read
         _script("stall_diagnostics").main([str(BASELINE), "--num-envs", "1", "--max-time-s", "0.1"])
+
+
+def test_stone_visits_of_a_hand_made_history():
+    import torch
+    sd = _script("stall_diagnostics")
+    x = torch.tensor([0.0, 0.4, 0.8, 1.2]).expand(2, 4)
+    z = torch.tensor([[0.0, 0.05, 0.0, 0.1], [0.0, -0.04, 0.02, 0.02]])
+    footholds = torch.stack((x, torch.zeros(2, 4), z), -1)
+    # world 0 fails on stone 1 at step 3 (its history runs on after its ending); world 1 finishes
+    stance = torch.tensor([[0, 0, 1, 1, 2], [0, 1, 2, 3, 3]])
+    v = sd.stone_visits(stance, torch.tensor([3, 4]), torch.tensor([False, True]), footholds)
+    got = {(int(w), int(i)): (round(float(r), 4), round(float(g), 4), bool(f))
+           for w, i, r, g, f in zip(v["world"], v["stone"], v["rise"], v["gap"], v["failed"])}
+    # the last foothold (no next one) is no visit; stone 2 of world 0 came after its ending
+    assert got == {(0, 0): (0.05, 0.4, False), (0, 1): (-0.05, 0.4, True),
+                   (1, 0): (-0.04, 0.4, False), (1, 1): (0.06, 0.4, False), (1, 2): (0.0, 0.4, False)}
+
+
+def test_wilson_interval_closed_forms():
+    sd = _script("stall_diagnostics")
+    lo, hi = sd.wilson_interval(0, 10)
+    assert lo == 0.0 and hi == pytest.approx(1.96**2 / (10 + 1.96**2))  # no failures: z^2 / (n + z^2)
+    lo, hi = sd.wilson_interval(5, 10)
+    assert lo + hi == pytest.approx(1.0) and 0.2 < lo < 0.3  # symmetric about 1/2 (0.2366)
+    assert sd.wilson_interval(0, 0) == (0.0, 1.0)
