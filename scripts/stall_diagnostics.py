@@ -14,10 +14,12 @@ neighbouring stones of the successful worlds' courses, so one can see whether e.
 worlds stop in front of the largest step-ups. The timelines keep five floats per world and control
 step on the host (~250 MB for 4096 worlds over 60 s), copied every step: a diagnostic, not fast.
 
-The last table is the failure hazard by rise: every stone a world stood on (its stance index at some
-control step before its ending) is one visit, and a visit fails when the world's first episode ended
-there; visits and failures are counted per bin of the rise to the next foothold, with a Wilson 95 %
-interval of the failure rate. That conditions on what the robots met, where the quantiles above
+The last tables are the failure hazard by rise and by gap: every stone a world stood on (its
+stance index at some control step before its ending) is one visit, and a visit fails when the
+world's first episode ended there. Visits and failures are counted per bin of the rise and of the
+gap to the next stone, with a Wilson 95 % interval of the failure rate, and in the cross table of
+the two; the last stone and the end platform are left out (their next foothold is at the same
+height). That conditions on what the robots met, where the quantiles above
 only describe the courses. ``--json PATH`` writes every visit (rise, gap, stone, failed) so that runs
 with other seeds can be pooled without simulating again:
 
@@ -35,7 +37,9 @@ from pathlib import Path
 import torch
 
 RISE_BIN_EDGES = (-0.06, -0.03, 0.0, 0.03, 0.06, 0.10)
-"""Inner edges of the rise bins of the hazard table [m]; the outer bins are open."""
+"""Inner edges of the rise bins of the hazard tables [m]; the outer bins are open."""
+GAP_BIN_EDGES = (0.35, 0.40, 0.45)
+"""Inner edges of the gap (stone centre spacing) bins [m]; training's spacing is U(0.3, 0.3 + 0.2 d)."""
 
 
 def wilson_interval(failures: int, trials: int, z: float = 1.96) -> tuple[float, float]:
@@ -76,34 +80,65 @@ def stone_visits(stance_hist: torch.Tensor, last_k: torch.Tensor, success: torch
             "failed": failed[w, i]}
 
 
-def print_hazard(rise: torch.Tensor, failed: torch.Tensor, title: str) -> None:
-    """The failure rate per visit in bins of the rise to the next stone, with Wilson 95 % intervals."""
-    edges = torch.tensor(RISE_BIN_EDGES, dtype=rise.dtype)
-    b = torch.bucketize(rise, edges, right=True)
-    names = [f"< {RISE_BIN_EDGES[0]:+.2f}"] + [f"{lo:+.2f}..{hi:+.2f}" for lo, hi in
-                                                zip(RISE_BIN_EDGES[:-1], RISE_BIN_EDGES[1:])] + [f">= {RISE_BIN_EDGES[-1]:+.2f}"]
-    print(f"{title}: failure hazard per stone visit by rise to the next foothold [m]")
-    print(f"{'rise':>13} {'visits':>7} {'failed':>6} {'per 1000':>8} {'95 % interval':>15}")
-    for j, name in enumerate(names):
-        sel = b == j
-        trials, fails = int(sel.sum()), int(failed[sel].sum())
-        lo, hi = wilson_interval(fails, trials)
-        rate = 1000 * fails / trials if trials else float("nan")
-        print(f"{name:>13} {trials:7d} {fails:6d} {rate:8.2f}   {1000 * lo:5.2f}..{1000 * hi:6.2f}")
-    print(f"{'all':>13} {rise.numel():7d} {int(failed.sum()):6d}")
+def _bin_names(edges: tuple[float, ...], fmt: str) -> list[str]:
+    """Labels of the bins that ``torch.bucketize(v, edges, right=True)`` numbers 0 .. len(edges)."""
+    inner = [f"{lo:{fmt}}..{hi:{fmt}}" for lo, hi in zip(edges[:-1], edges[1:])]
+    return [f"< {edges[0]:{fmt}}"] + inner + [f">= {edges[-1]:{fmt}}"]
+
+
+def print_hazard(visits: dict[str, torch.Tensor], num_stones: int, title: str) -> None:
+    """Failure rate per stone visit by rise and by gap to the next stone (Wilson 95 % intervals), and
+    failures / visits in their cross table.
+
+    Only visits of footholds ``0 .. num_stones - 1`` count (the next foothold is a stone); those on
+    the last stone and the end platform (rise 0 by construction) would fill the bin around 0 with
+    safe visits. Failures there are counted in a line of their own.
+    """
+    beyond = visits["stone"] >= num_stones
+    failed = visits["failed"][~beyond]
+    print(f"{title}: failures on the last stone or the end platform (left out below): "
+          f"{int(visits['failed'][beyond].sum())}")
+    bins = {}
+    for key, edges, fmt in (("rise", RISE_BIN_EDGES, "+.2f"), ("gap", GAP_BIN_EDGES, ".2f")):
+        values = visits[key][~beyond]
+        bins[key] = torch.bucketize(values, torch.tensor(edges, dtype=values.dtype), right=True)
+        names = _bin_names(edges, fmt)
+        print(f"{title}: failure hazard per stone visit by {key} to the next stone [m]")
+        print(f"{key:>13} {'visits':>7} {'failed':>6} {'per 1000':>8} {'95 % interval':>15}")
+        for j, name in enumerate(names):
+            sel = bins[key] == j
+            trials, fails = int(sel.sum()), int(failed[sel].sum())
+            lo, hi = wilson_interval(fails, trials)
+            rate = f"{1000 * fails / trials:8.2f}" if trials else f"{'-':>8}"
+            print(f"{name:>13} {trials:7d} {fails:6d} {rate}   {1000 * lo:5.2f}..{1000 * hi:6.2f}")
+        print(f"{'all':>13} {int(failed.numel()):7d} {int(failed.sum()):6d}")
+    gap_names = _bin_names(GAP_BIN_EDGES, ".2f")
+    print(f"{title}: failed / visits, rise (rows) by gap (columns) [m]")
+    print(f"{'':>13} " + " ".join(f"{g:>12}" for g in gap_names))
+    for j, name in enumerate(_bin_names(RISE_BIN_EDGES, "+.2f")):
+        cells = []
+        for k in range(len(gap_names)):
+            sel = (bins["rise"] == j) & (bins["gap"] == k)
+            cells.append(f"{int(failed[sel].sum())}/{int(sel.sum())}")
+        print(f"{name:>13} " + " ".join(f"{c:>12}" for c in cells))
 
 
 def pool(paths: list[str]) -> int:
-    """Print the hazard table of the visits of several ``--json`` files (e.g. one per seed)."""
-    rises, fails, seeds = [], [], []
+    """Print the hazard tables of the visits of several ``--json`` files (e.g. one per seed)."""
+    parts: dict[str, list[torch.Tensor]] = {"rise": [], "gap": [], "stone": [], "failed": []}
+    seeds, num_stones = [], set()
     for path in paths:
         data = json.loads(Path(path).read_text())
-        rises.append(torch.tensor(data["visits"]["rise"], dtype=torch.float64))
-        fails.append(torch.tensor(data["visits"]["failed"], dtype=torch.bool))
+        for key, dtype in (("rise", torch.float64), ("gap", torch.float64), ("stone", torch.long),
+                           ("failed", torch.bool)):
+            parts[key].append(torch.tensor(data["visits"][key], dtype=dtype))
+        num_stones.add(data["num_stones"])
         seeds.append(f"{data['checkpoint']} {data['terrain']} d={data['difficulty']} seed {data['seed']} "
                      f"({data['num_envs']} worlds, {data['num_failed']} failed)")
     print("\n".join(seeds))
-    print_hazard(torch.cat(rises), torch.cat(fails), f"{len(paths)} runs pooled")
+    if len(num_stones) != 1:
+        raise SystemExit(f"--pool: the files' courses have different stone counts {sorted(num_stones)}")
+    print_hazard({key: torch.cat(val) for key, val in parts.items()}, num_stones.pop(), f"{len(paths)} runs pooled")
     return 0
 
 
@@ -206,10 +241,10 @@ def main(argv=None) -> int:
               + ", |rise| " + " ".join(f"{v:.3f}" for v in torch.quantile(dz.abs(), q).tolist())
               + ", gap " + " ".join(f"{v:.3f}" for v in torch.quantile(dx, q).tolist()))
     visits = stone_visits(hist[..., 2], last_k, ok, footholds)
-    print_hazard(visits["rise"], visits["failed"], f"seed {args.seed}")
+    print_hazard(visits, num_stones, f"seed {args.seed}")
     if args.json:
         record = {"checkpoint": str(args.checkpoint), "terrain": args.terrain, "difficulty": args.difficulty,
-                  "seed": args.seed, "num_envs": n, "num_failed": int((~ok).sum()),
+                  "seed": args.seed, "num_envs": n, "num_stones": num_stones, "num_failed": int((~ok).sum()),
                   "visits": {key: [round(v, 4) for v in val.tolist()] if val.is_floating_point() else val.tolist()
                              for key, val in visits.items()}}
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

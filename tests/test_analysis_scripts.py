@@ -180,10 +180,10 @@ def test_stall_diagnostics_reports_each_failed_world_with_its_timeline(tmp_path,
     failed_at = sorted((w, i) for w, i, f in zip(visits["world"], visits["stone"], visits["failed"]) if f)
     assert failed_at == [(w, int(rows[w][4])) for w in (0, 1)]
     assert all(i <= int(rows[w][4]) for w, i in zip(visits["world"], visits["stone"]))
-    # pooling the file twice doubles every count of the table
+    # pooling the file twice doubles every count of the two tables (by rise, by gap)
     assert _script("stall_diagnostics").main(["--pool", str(visits_json), str(visits_json)]) == 0
     total = [ln.split() for ln in capsys.readouterr().out.splitlines() if ln.split()[:1] == ["all"]]
-    assert total == [["all", str(2 * len(visits["world"])), "4"]]
+    assert total == [["all", str(2 * len(visits["world"])), "4"]] * 2
     with pytest.raises(SystemExit):  # no planner: no stance stone to read
         _script("stall_diagnostics").main([str(BASELINE), "--num-envs", "1", "--max-time-s", "0.1"])
 
