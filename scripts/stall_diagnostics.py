@@ -133,8 +133,9 @@ def pool(paths: list[str]) -> int:
                            ("failed", torch.bool)):
             parts[key].append(torch.tensor(data["visits"][key], dtype=dtype))
         num_stones.add(data["num_stones"])
+        changes = " ".join(data.get("overrides", []))
         seeds.append(f"{data['checkpoint']} {data['terrain']} d={data['difficulty']} seed {data['seed']} "
-                     f"({data['num_envs']} worlds, {data['num_failed']} failed)")
+                     f"{changes + ' ' if changes else ''}({data['num_envs']} worlds, {data['num_failed']} failed)")
     print("\n".join(seeds))
     if len(num_stones) != 1:
         raise SystemExit(f"--pool: the files' courses have different stone counts {sorted(num_stones)}")
@@ -155,6 +156,8 @@ def main(argv=None) -> int:
     p.add_argument("--timeline-s", type=float, default=6.0,
                    help="print each failed world's last seconds (0: no timelines)")
     p.add_argument("--timeline-every-s", type=float, default=0.2, help="timeline sampling [s]")
+    p.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="changes to the checkpoint's config.yaml, e.g. env.terrain.spacing_range=0.1")
     p.add_argument("--json", default=None, help="write the run's stone visits here (for --pool)")
     p.add_argument("--pool", nargs="+", default=None, metavar="JSON",
                    help="no simulation: print the hazard table of these --json files together")
@@ -170,7 +173,7 @@ def main(argv=None) -> int:
     from robot_rl.tools.evaluate import run_first_episodes
     from robot_rl.tools.loading import evaluation_env_cfg, load_policy, parse_terrain
 
-    loaded = load_policy(args.checkpoint, args.device)
+    loaded = load_policy(args.checkpoint, args.device, overrides=args.override)
     cfg = evaluation_env_cfg(loaded.run_cfg.env, args.num_envs, parse_terrain(args.terrain), args.difficulty,
                              lin_vel_x=args.vx, max_time_s=args.max_time_s, randomization=True, seed=args.seed)
     env = ManagerBasedRLEnv(cfg, device=args.device)
@@ -209,7 +212,8 @@ def main(argv=None) -> int:
     gap1 = x[rows, i + 1] - x[rows, i]
     outcome = out["outcome"]
     causes = sorted(set(outcome))
-    print(f"{args.checkpoint}: {args.terrain} d={args.difficulty}, {n} worlds, seed {args.seed}: "
+    changes = "".join(f", {o}" for o in args.override)
+    print(f"{args.checkpoint}: {args.terrain} d={args.difficulty}{changes}, {n} worlds, seed {args.seed}: "
           + ", ".join(f"{c} {outcome.count(c)}" for c in causes))
     print(f"{'world':>5} {'ending':>20} {'t [s]':>6} {'x [m]':>6} {'stance':>6} {'rise1':>6} {'rise2':>6} "
           f"{'gap1':>6} {'T_s':>5}")
@@ -244,7 +248,7 @@ def main(argv=None) -> int:
     print_hazard(visits, num_stones, f"seed {args.seed}")
     if args.json:
         record = {"checkpoint": str(args.checkpoint), "terrain": args.terrain, "difficulty": args.difficulty,
-                  "seed": args.seed, "num_envs": n, "num_stones": num_stones, "num_failed": int((~ok).sum()),
+                  "seed": args.seed, "overrides": list(args.override), "num_envs": n, "num_stones": num_stones, "num_failed": int((~ok).sum()),
                   "visits": {key: [round(v, 4) for v in val.tolist()] if val.is_floating_point() else val.tolist()
                              for key, val in visits.items()}}
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
