@@ -121,6 +121,20 @@ def test_step_time_clamps(dtype):
     assert 0.2 < float(T_mid) < 0.5
 
 
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_step_time_unreachable_fallback_only_where_the_target_is_never_reached(dtype):
+    z0 = 0.72
+    p0 = torch.tensor([-0.2, 0.05, float("nan"), 0.199, -0.15], dtype=dtype)  # unreachable, away, NaN, near, mid
+    L0 = torch.tensor([0.1, -0.5, 0.5, 1.0, 0.75], dtype=dtype)
+    p_des = torch.tensor([0.3, 0.3, 0.3, 0.2, 0.2], dtype=dtype)
+    paper = step_time(p0, L0, p_des, z0)
+    T = step_time(p0, L0, p_des, z0, t_unreachable=0.4)
+    assert T[:3].tolist() == pytest.approx([0.4] * 3)  # the three never-reached cases
+    assert T[3:].tolist() == pytest.approx(paper[3:].tolist())  # reached early (t_min) and in range: unchanged
+    # the fallback is clamped into the bounds like every other step time
+    assert step_time(p0[:1], L0[:1], 0.3, z0, t_unreachable=2.0).item() == pytest.approx(0.5)
+
+
 def test_step_time_batched_shapes():
     p0 = torch.full((4, 2, 3), -0.15)
     L0 = torch.full((4, 2, 3), 0.75)

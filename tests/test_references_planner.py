@@ -195,6 +195,24 @@ def test_fixed_step_time_ablation():
     assert len(switches) >= 4 * n
 
 
+@pytest.mark.parametrize("fallback,expected", [(None, 0.2), (0.45, 0.45)])
+def test_robot_standing_still_gets_the_unreachable_step_time(fallback, expected):
+    # a CoM at rest above the feet never reaches the next step's target: the paper's rule asks for
+    # t_min, unreachable_step_time for its own value; the first step is T_init either way
+    n = 2
+    course = make_course(n)
+    pl = _planner(n, course, PlannerConfig(unreachable_step_time=fallback))
+    pm = PointMass.standing_at_spawn(n, torch.float32)
+    L, ar = torch.zeros(n), torch.arange(n)
+    T_s = []
+    for k in range(30):  # 0.6 s at 0.02 s: one switch by time at 0.4 s
+        side = pl.stance_side.clone()
+        out = pl.update(torch.full((n,), 0.02 * k), pm.com, pm.vel, L, pm.feet[ar, side], pm.feet[ar, 1 - side],
+                        pm.quat, pm.quat)
+        T_s.append(out.T_s.clone())
+    assert torch.all(T_s[0] == 0.4) and torch.allclose(T_s[-1], torch.full((n,), expected))
+
+
 def test_first_update_starts_step_with_T_init_and_switch_flag():
     n = 3
     course = make_course(n)

@@ -77,6 +77,7 @@ def step_time(
     g: Scalar = 9.81,
     t_min: float = 0.2,
     t_max: float = 0.5,
+    t_unreachable: float | None = None,
 ) -> torch.Tensor:
     """Time [s] for the LIP to first reach ``p(T) = p_des`` from ``(p0, L0)``, clamped to [t_min, t_max].
 
@@ -86,9 +87,10 @@ def step_time(
     ``w1 = q / (a + b)``, ``w2 = (a - b) / q``, ``D = p_des^2 - a^2 + b^2 = p_des^2 + E / lam^2``);
     a root counts if it is finite and ``w >= 1`` (``T >= 0``); the smallest such ``T`` is the first crossing.
 
-    Returns ``t_max`` where the crossing is later than ``t_max`` (target too far), ``t_min`` where the
-    target is never reached (``D < 0``, moving away, or NaN inputs) or reached before ``t_min``.
-    Shape: broadcast of the inputs.
+    Returns ``t_max`` where the crossing is later than ``t_max`` (target too far), ``t_min`` where it
+    is reached before ``t_min``, and where the target is never reached (``D < 0``, moving away, or NaN
+    inputs) ``t_unreachable`` (clamped into the bounds too), or ``t_min`` when that is None (the
+    paper's rule). Shape: broadcast of the inputs.
     """
     if not isinstance(p_des, torch.Tensor):
         p_des = torch.full_like(p0, p_des)
@@ -110,7 +112,8 @@ def step_time(
         return torch.where(ok, torch.log(safe_w) / lam, inf)
 
     T = torch.minimum(_time(w1), _time(w2))
-    T = torch.where(torch.isfinite(T), T, torch.full_like(T, t_min))
+    fallback = t_min if t_unreachable is None else t_unreachable
+    T = torch.where(torch.isfinite(T), T, torch.full_like(T, fallback))
     return torch.clamp(T, t_min, t_max)
 
 

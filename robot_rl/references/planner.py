@@ -30,7 +30,8 @@ distance from the real stance foot to the stone after it (``stance_index_rule = 
 counts the step's target, at most one past the nearest). At the start of a step, with ``p+`` (CoM x relative to
 the new stance), ``L+`` (about it) and ``k = h_des / l_des``:
 
-* ``T_s = step_time(p+, L+, eps l_des, z~)`` with ``z~ = z0 - k p+``, clamped [t_min, t_max], NaN -> t_min.
+* ``T_s = step_time(p+, L+, eps l_des, z~)`` with ``z~ = z0 - k p+``, clamped [t_min, t_max], NaN or
+  unreachable -> t_min (``unreachable_step_time`` changes that).
   ``fixed_step_time`` (ablation) replaces it. Standing envs use ``T_init`` (their target is the current
   position, where the LIP time-to-target is degenerate).
 * CoM x: Hermite cubic in ``s`` from ``(p+, L+ / z0)`` to ``(eps l_des, v_T)``,
@@ -101,6 +102,10 @@ class PlannerConfig:
     """Shortest step time [s] (also the fallback when the LIP step time is NaN/unreachable)."""
     t_max: float = 0.5
     """Longest step time [s]."""
+    unreachable_step_time: float | None = None
+    """Step time [s] when the LIP never reaches the step's CoM target (too slow, moving away, NaN),
+    clamped into [t_min, t_max]; None = ``t_min``, the paper's rule. A robot slowed down before a
+    step up gets 0.2 s steps under that rule (see ``docs/training.md``, short stone spacing)."""
     T_init: float = 0.4
     """Step time of the first step after a reset (and of standing envs) [s]."""
     step_width: float = 0.25
@@ -155,6 +160,8 @@ class PlannerConfig:
             raise ValueError(f"PlannerConfig: z0 and g must be > 0, got z0={self.z0}, g={self.g}")
         if not 0 < self.lateral_clamp[0] <= self.lateral_clamp[1]:
             raise ValueError(f"PlannerConfig: lateral_clamp must be 0 < lo <= hi, got {self.lateral_clamp}")
+        if self.unreachable_step_time is not None and self.unreachable_step_time <= 0:
+            raise ValueError(f"PlannerConfig: unreachable_step_time must be > 0 or None, got {self.unreachable_step_time}")
         if self.fixed_step_time is not None and self.fixed_step_time <= 0:
             raise ValueError(f"PlannerConfig: fixed_step_time must be > 0 or None, got {self.fixed_step_time}")
         if len(self.upper_body_default) != len(UPPER_BODY_JOINTS):
@@ -510,7 +517,8 @@ class SteppingPlanner:
         if cfg.fixed_step_time is not None:
             T_new = torch.full_like(p_plus, cfg.fixed_step_time)
         else:
-            T_lip = step_time(p_plus, L_now, eps * l_des, z_lip_new, g, cfg.t_min, cfg.t_max)
+            T_lip = step_time(p_plus, L_now, eps * l_des, z_lip_new, g, cfg.t_min, cfg.t_max,
+                              cfg.unreachable_step_time)
             T_new = torch.where(new | standing, torch.full_like(T_lip, cfg.T_init), T_lip)
         z_height = torch.clamp(rc[:, 2], h_lo, h_hi)
         E_new = (L_now / z_height) ** 2 - (g / z_height) * p_plus**2
