@@ -104,8 +104,9 @@ class PlannerConfig:
     """Longest step time [s]."""
     unreachable_step_time: float | None = None
     """Step time [s] when the LIP never reaches the step's CoM target (too slow, moving away, NaN),
-    clamped into [t_min, t_max]; None = ``t_min``, the paper's rule. A robot slowed down before a
-    step up gets 0.2 s steps under that rule (see ``docs/training.md``, short stone spacing)."""
+    clamped into [t_min, t_max]; None = ``t_min``, the paper's rule, under which a robot that has
+    slowed down is asked for 0.2 s steps. It shapes the references, hence the rewards and the
+    teacher's phase input; the student does not observe the planner. Not trained with yet."""
     T_init: float = 0.4
     """Step time of the first step after a reset (and of standing envs) [s]."""
     step_width: float = 0.25
