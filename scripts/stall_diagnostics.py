@@ -24,6 +24,12 @@ only describe the courses. ``--json PATH`` writes every visit (rise, gap, stone,
 with other seeds can be pooled without simulating again:
 
     python scripts/stall_diagnostics.py --pool seed7.json seed8.json ...
+
+Riser contacts: every control step also records whether a robot geom other than the torso touches
+the terrain with a contact normal more than 60 degrees from vertical (a toe or shin against a
+stone's side or edge, not a sole on its top). The failure rows count such steps over the last 4 s,
+the timelines per line, and a last table gives their mean per stone visit for step-ups at short
+spacing against the rest and for failed visits against the rest.
 """
 
 from __future__ import annotations
@@ -38,6 +44,8 @@ import torch
 
 RISE_BIN_EDGES = (-0.06, -0.03, 0.0, 0.03, 0.06, 0.10)
 """Inner edges of the rise bins of the hazard tables [m]; the outer bins are open."""
+RISER_WINDOW_S = 4.0
+"""The failure rows count riser-contact steps over this many seconds before the ending (the stall test's window) [s]."""
 GAP_BIN_EDGES = (0.35, 0.40, 0.45)
 """Inner edges of the gap (stone centre spacing) bins [m]; training's spacing is U(0.3, 0.3 + 0.2 d)."""
 
@@ -53,7 +61,7 @@ def wilson_interval(failures: int, trials: int, z: float = 1.96) -> tuple[float,
 
 
 def stone_visits(stance_hist: torch.Tensor, last_k: torch.Tensor, success: torch.Tensor,
-                 footholds: torch.Tensor) -> dict[str, torch.Tensor]:
+                 footholds: torch.Tensor, riser_hist: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
     """Every (world, stone) a world stood on before its first ending, with the course around it.
 
     ``stance_hist [N, steps]`` stance foothold index before each control step, ``last_k [N]`` the
@@ -61,7 +69,8 @@ def stone_visits(stance_hist: torch.Tensor, last_k: torch.Tensor, success: torch
     (world frame, m). Returns flat tensors over the visits: ``world``, ``stone``, ``rise`` (z of the
     next foothold minus this one's, m), ``gap`` (their x difference, m) and ``failed`` (the world's
     episode ended on this stone, not a success). Stones whose next foothold lies beyond the table
-    (the last one) are left out.
+    (the last one) are left out. With ``riser_hist [N, steps]`` (bool, see :func:`riser_contact`)
+    also ``riser_steps``: the control steps of the visit (up to the ending) with such a contact.
     """
     n, steps = stance_hist.shape
     m = footholds.shape[1]
@@ -76,8 +85,29 @@ def stone_visits(stance_hist: torch.Tensor, last_k: torch.Tensor, success: torch
     visited[:, m - 1] = False
     w, i = visited.nonzero(as_tuple=True)
     z, x = footholds[..., 2], footholds[..., 0]
-    return {"world": w, "stone": i, "rise": z[w, i + 1] - z[w, i], "gap": x[w, i + 1] - x[w, i],
-            "failed": failed[w, i]}
+    out = {"world": w, "stone": i, "rise": z[w, i + 1] - z[w, i], "gap": x[w, i + 1] - x[w, i],
+           "failed": failed[w, i]}
+    if riser_hist is not None:
+        counted = (riser_hist & (k <= last_k.unsqueeze(1))).long()
+        per_stone = torch.zeros(n, m, dtype=torch.long).scatter_add_(1, seen, counted)
+        out["riser_steps"] = per_stone[w, i]
+    return out
+
+
+def riser_contact(env) -> torch.Tensor:
+    """Which worlds have a robot-terrain contact (not the torso) whose normal is more horizontal than
+    60 degrees from vertical (``|n_z| < 0.5``): a foot or shin pushing on a stone's side or edge
+    rather than standing on its top. ``[num_envs]`` bool; reads MuJoCo-Warp's whole contact buffer."""
+    robot = env.robot
+    c = robot.sim.contact
+    geom = c.geom.long().clamp_min(0)
+    role = torch.maximum(robot.geom_role[geom[:, 0]], robot.geom_role[geom[:, 1]])
+    slot = torch.arange(geom.shape[0], device=geom.device)
+    flat_normal = c.frame[:, 0, 2].abs() < 0.5  # frame row 0 is the contact normal
+    hit = (slot < robot.sim.data.nacon) & (c.dist <= 0) & (role >= 0) & (role != 2) & flat_normal
+    out = torch.zeros(env.num_envs, dtype=torch.bool, device=geom.device)
+    out[c.worldid.long()[hit].clamp(0, env.num_envs - 1)] = True
+    return out
 
 
 def _bin_names(edges: tuple[float, ...], fmt: str) -> list[str]:
@@ -123,23 +153,46 @@ def print_hazard(visits: dict[str, torch.Tensor], num_stones: int, title: str) -
         print(f"{name:>13} " + " ".join(f"{c:>12}" for c in cells))
 
 
+def print_riser_contacts(visits: dict[str, torch.Tensor], num_stones: int, title: str) -> None:
+    """Riser-contact steps per stone visit (see :func:`riser_contact`): step-ups at short spacing
+    (rise >= 0.03 m, gap < 0.40 m) against the other visits, and visits that failed against the rest."""
+    if "riser_steps" not in visits:
+        return
+    keep = visits["stone"] < num_stones
+    steps, failed = visits["riser_steps"][keep].double(), visits["failed"][keep]
+    short_up = (visits["rise"][keep] >= 0.03) & (visits["gap"][keep] < 0.40)
+    print(f"{title}: riser-contact control steps per stone visit (mean; share of visits with any)")
+    for name, sel in (("step up >= 0.03 m, gap < 0.40 m", short_up), ("other visits", ~short_up),
+                      ("visits that failed", failed), ("visits that did not", ~failed)):
+        if bool(sel.any()):
+            print(f"{name:>34}: {int(sel.sum()):6d} visits, {float(steps[sel].mean()):6.2f} steps, "
+                  f"{float((steps[sel] > 0).double().mean()):5.3f} with any")
+
+
 def pool(paths: list[str]) -> int:
     """Print the hazard tables of the visits of several ``--json`` files (e.g. one per seed)."""
     parts: dict[str, list[torch.Tensor]] = {"rise": [], "gap": [], "stone": [], "failed": []}
-    seeds, num_stones = [], set()
+    seeds, num_stones, risers = [], set(), []
     for path in paths:
         data = json.loads(Path(path).read_text())
         for key, dtype in (("rise", torch.float64), ("gap", torch.float64), ("stone", torch.long),
                            ("failed", torch.bool)):
             parts[key].append(torch.tensor(data["visits"][key], dtype=dtype))
         num_stones.add(data["num_stones"])
+        if "riser_steps" in data["visits"]:  # (files written before the riser count lack it)
+            risers.append(torch.tensor(data["visits"]["riser_steps"], dtype=torch.long))
         changes = " ".join(data.get("overrides", []))
         seeds.append(f"{data['checkpoint']} {data['terrain']} d={data['difficulty']} seed {data['seed']} "
                      f"{changes + ' ' if changes else ''}({data['num_envs']} worlds, {data['num_failed']} failed)")
     print("\n".join(seeds))
     if len(num_stones) != 1:
         raise SystemExit(f"--pool: the files' courses have different stone counts {sorted(num_stones)}")
-    print_hazard({key: torch.cat(val) for key, val in parts.items()}, num_stones.pop(), f"{len(paths)} runs pooled")
+    pooled = {key: torch.cat(val) for key, val in parts.items()}
+    if len(risers) == len(paths):
+        pooled["riser_steps"] = torch.cat(risers)
+    stones = num_stones.pop()
+    print_hazard(pooled, stones, f"{len(paths)} runs pooled")
+    print_riser_contacts(pooled, stones, f"{len(paths)} runs pooled")
     return 0
 
 
@@ -183,13 +236,14 @@ def main(argv=None) -> int:
     num_stones = cfg.terrain.num_stones
     n = env.num_envs
     footholds = env.terrain.table.footholds_w.clone().cpu()  # [N, M, 3]: the courses stay until a reset
-    history: list[torch.Tensor] = []  # per control step [N, 5]: x [m], v_x [m/s], stance index, T_s [s], phase
+    history: list[torch.Tensor] = []  # per control step [N, 6]: x [m], v_x [m/s], stance index, T_s [s], phase,
+    # riser contact (0/1)
 
     def before_step(env, finished):
         pl = env.reference.planner
         history.append(torch.stack([env.robot.root_pos_w[:, 0] - env.terrain.table.spawn_pos_w[:, 0],
                                     env.robot.root_lin_vel_w[:, 0], pl.stance_index.float(), pl.output.T_s,
-                                    pl.output.phase], dim=-1).cpu())
+                                    pl.output.phase, riser_contact(env).float()], dim=-1).cpu())
 
     try:
         out = run_first_episodes(env, loaded.policy, track_env=None, before_step=before_step)
@@ -198,10 +252,15 @@ def main(argv=None) -> int:
 
     # history[k] is the state before control step k + 1; a world that ended at step e (1-based, its
     # episode_s = e * dt) was last seen in history[e - 1]
-    hist = torch.stack(history, dim=1)  # [N, steps, 5]
+    hist = torch.stack(history, dim=1)  # [N, steps, 6]
     last_k = (out["episode_s"] / env.step_dt).round().long() - 1  # [N]
     rows = torch.arange(n)
-    last = hist[rows, last_k]  # [N, 5]
+    last = hist[rows, last_k]  # [N, 6]
+    # riser-contact steps in each world's last RISER_WINDOW_S before its ending
+    window = round(RISER_WINDOW_S / env.step_dt)
+    k_all = torch.arange(hist.shape[1]).unsqueeze(0)
+    in_window = (k_all <= last_k.unsqueeze(1)) & (k_all > (last_k - window).unsqueeze(1))
+    riser_recent = (hist[..., 5] * in_window).sum(dim=1).long()
     kept = {"x": last[:, 0], "stance_index": last[:, 2].long(), "T_s": last[:, 3], "t": last_k * env.step_dt}
 
     m = footholds.shape[1]
@@ -216,12 +275,12 @@ def main(argv=None) -> int:
     print(f"{args.checkpoint}: {args.terrain} d={args.difficulty}{changes}, {n} worlds, seed {args.seed}: "
           + ", ".join(f"{c} {outcome.count(c)}" for c in causes))
     print(f"{'world':>5} {'ending':>20} {'t [s]':>6} {'x [m]':>6} {'stance':>6} {'rise1':>6} {'rise2':>6} "
-          f"{'gap1':>6} {'T_s':>5}")
+          f"{'gap1':>6} {'T_s':>5} {'riser':>5}")
     for w in range(n):
         if out["success"][w]:
             continue
         print(f"{w:5d} {outcome[w]:>20} {kept['t'][w]:6.1f} {kept['x'][w]:6.2f} {int(kept['stance_index'][w]):6d} "
-              f"{rise1[w]:+6.3f} {rise2[w]:+6.3f} {gap1[w]:6.3f} {kept['T_s'][w]:5.3f}")
+              f"{rise1[w]:+6.3f} {rise2[w]:+6.3f} {gap1[w]:6.3f} {kept['T_s'][w]:5.3f} {int(riser_recent[w]):5d}")
     if args.timeline_s > 0:
         every = max(1, round(args.timeline_every_s / env.step_dt))
         for w in range(n):
@@ -229,10 +288,11 @@ def main(argv=None) -> int:
                 continue
             end = int(last_k[w])
             start = max(0, end - round(args.timeline_s / env.step_dt))
-            print(f"world {w} ({outcome[w]}), every {args.timeline_every_s} s: t x v_x stance T_s phase")
+            print(f"world {w} ({outcome[w]}), every {args.timeline_every_s} s: t x v_x stance T_s phase riser")
             for k in range(start, end + 1, every):
-                xw, vw, iw, tw, sw = hist[w, k].tolist()
-                print(f"    {k * env.step_dt:5.1f} {xw:6.2f} {vw:+5.2f} {int(iw):3d} {tw:5.3f} {sw:4.2f}")
+                xw, vw, iw, tw, sw, _ = hist[w, k].tolist()
+                risers = int(hist[w, max(0, k - every + 1):k + 1, 5].sum())  # steps since the previous line
+                print(f"    {k * env.step_dt:5.1f} {xw:6.2f} {vw:+5.2f} {int(iw):3d} {tw:5.3f} {sw:4.2f} {risers:3d}")
     ok = out["success"]
     if ok.any():
         # neighbouring stones of the successful worlds' courses: footholds 1 .. num_stones (0 is the
@@ -244,8 +304,9 @@ def main(argv=None) -> int:
               + " ".join(f"{v:+.3f}" for v in torch.quantile(dz, q).tolist())
               + ", |rise| " + " ".join(f"{v:.3f}" for v in torch.quantile(dz.abs(), q).tolist())
               + ", gap " + " ".join(f"{v:.3f}" for v in torch.quantile(dx, q).tolist()))
-    visits = stone_visits(hist[..., 2], last_k, ok, footholds)
+    visits = stone_visits(hist[..., 2], last_k, ok, footholds, riser_hist=hist[..., 5] > 0)
     print_hazard(visits, num_stones, f"seed {args.seed}")
+    print_riser_contacts(visits, num_stones, f"seed {args.seed}")
     if args.json:
         record = {"checkpoint": str(args.checkpoint), "terrain": args.terrain, "difficulty": args.difficulty,
                   "seed": args.seed, "overrides": list(args.override), "num_envs": n, "num_stones": num_stones, "num_failed": int((~ok).sum()),

@@ -171,12 +171,13 @@ def test_stall_diagnostics_reports_each_failed_world_with_its_timeline(tmp_path,
     for w, row in rows.items():
         t, x, stance = float(row[2]), float(row[3]), int(row[4])
         assert 1.3 <= t <= 1.5 and stance >= 0 and 0.2 <= float(row[8]) <= 0.5  # T_s within its bounds
-        timeline = lines[lines.index(f"world {w} (time_limit), every 0.2 s: t x v_x stance T_s phase") + 1:][:4]
+        timeline = lines[lines.index(f"world {w} (time_limit), every 0.2 s: t x v_x stance T_s phase riser") + 1:][:4]
         # the timeline ends at the world's last step before its ending, the state the table row shows
         last = timeline[-1].split()
         assert float(last[0]) == pytest.approx(t, abs=0.05) and float(last[1]) == pytest.approx(x, abs=0.006)
     # the visits: every world failed once, on the stone its row shows
     visits = json.loads(visits_json.read_text())["visits"]
+    assert len(visits["riser_steps"]) == len(visits["world"]) and min(visits["riser_steps"]) >= 0
     failed_at = sorted((w, i) for w, i, f in zip(visits["world"], visits["stone"], visits["failed"]) if f)
     assert failed_at == [(w, int(rows[w][4])) for w in (0, 1)]
     assert all(i <= int(rows[w][4]) for w, i in zip(visits["world"], visits["stone"]))
@@ -202,6 +203,47 @@ def test_stone_visits_of_a_hand_made_history():
     # the last foothold (no next one) is no visit; stone 2 of world 0 came after its ending
     assert got == {(0, 0): (0.05, 0.4, False), (0, 1): (-0.05, 0.4, True),
                    (1, 0): (-0.04, 0.4, False), (1, 1): (0.06, 0.4, False), (1, 2): (0.0, 0.4, False)}
+
+
+def test_stone_visits_count_riser_contact_steps_per_visit_until_the_ending():
+    import torch
+    sd = _script("stall_diagnostics")
+    x = torch.tensor([0.0, 0.4, 0.8, 1.2]).expand(1, 4)
+    footholds = torch.stack((x, torch.zeros(1, 4), torch.zeros(1, 4)), -1)
+    stance = torch.tensor([[0, 0, 1, 1, 1, 2]])
+    riser = torch.tensor([[True, False, True, True, False, True]])  # the last one after the ending (step 4)
+    v = sd.stone_visits(stance, torch.tensor([4]), torch.tensor([False]), footholds, riser_hist=riser)
+    assert dict(zip(v["stone"].tolist(), v["riser_steps"].tolist())) == {0: 1, 1: 2}
+
+
+def test_riser_contact_reads_side_contacts_of_robot_geoms_only():
+    import math
+    from types import SimpleNamespace
+
+    import torch
+    sd = _script("stall_diagnostics")
+
+    def frame(tilt_deg):  # contact normal tilted from vertical by tilt_deg, in the x-z plane
+        t = math.radians(tilt_deg)
+        return [[math.sin(t), 0.0, math.cos(t)], [0.0, 1.0, 0.0], [math.cos(t), 0.0, -math.sin(t)]]
+
+    # geom roles: 0 terrain (-1), 1 left sole (0), 2 torso (2), 3 shin (3)
+    roles = torch.tensor([-1, 0, 2, 3])
+    slots = [  # (geom pair, world, dist, tilt): which world it should flag
+        ((0, 1), 0, -0.001, 85.0),  # sole on a stone's side: world 0
+        ((0, 1), 1, -0.001, 10.0),  # sole on a top: no
+        ((0, 2), 1, -0.001, 90.0),  # torso on a side: no (the torso's own termination)
+        ((3, 0), 2, -0.002, 70.0),  # shin on an edge, geoms in the other order: world 2
+        ((0, 1), 3, +0.004, 90.0),  # within the margin, not touching: no
+        ((0, 1), 3, -0.001, 90.0),  # an unused slot past nacon: no
+    ]
+    contact = SimpleNamespace(geom=torch.tensor([p for p, *_ in slots], dtype=torch.int32),
+                              worldid=torch.tensor([w for _, w, *_ in slots], dtype=torch.int32),
+                              dist=torch.tensor([d for *_, d, _ in slots]),
+                              frame=torch.tensor([frame(t) for *_, t in slots]))
+    sim = SimpleNamespace(contact=contact, data=SimpleNamespace(nacon=torch.tensor([5], dtype=torch.int32)))
+    env = SimpleNamespace(num_envs=4, robot=SimpleNamespace(sim=sim, geom_role=roles))
+    assert sd.riser_contact(env).tolist() == [True, False, True, False]
 
 
 def test_wilson_interval_closed_forms():
