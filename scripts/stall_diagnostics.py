@@ -11,7 +11,7 @@ forward gap to the next stone [m] and the step time ``T_s`` [s]. Prints one row 
 with its ending cause and, with ``--timeline-s``, its last seconds (pelvis x progress, v_x, stance
 index, ``T_s``, phase); then, for comparison, how rise and gap are distributed over every pair of
 neighbouring stones of the successful worlds' courses, so one can see whether e.g. ``stalled``
-worlds stop in front of the largest step-ups. The timelines keep five floats per world and control
+worlds stop in front of the largest step-ups. The timelines keep six floats per world and control
 step on the host (~250 MB for 4096 worlds over 60 s), copied every step: a diagnostic, not fast.
 
 The last tables are the failure hazard by rise and by gap: every stone a world stood on (its
@@ -47,7 +47,7 @@ RISE_BIN_EDGES = (-0.06, -0.03, 0.0, 0.03, 0.06, 0.10)
 RISER_WINDOW_S = 4.0
 """The failure rows count riser-contact steps over this many seconds before the ending (the stall test's window) [s]."""
 GAP_BIN_EDGES = (0.35, 0.40, 0.45)
-"""Inner edges of the gap (stone centre spacing) bins [m]; training's spacing is U(0.3, 0.3 + 0.2 d)."""
+"""Inner edges of the gap (stone centre spacing) bins [m]; the courses' spacing is U(0.3, 0.3 + 0.4 d)."""
 
 
 def wilson_interval(failures: int, trials: int, z: float = 1.96) -> tuple[float, float]:
