@@ -99,7 +99,8 @@ class PlannerConfig:
     E_star: float = 0.6
     """Target post-impact orbital energy ``E* = (L/z)^2 - (g/z) p^2`` [m^2/s^2]."""
     t_min: float = 0.2
-    """Shortest step time [s] (also the fallback when the LIP step time is NaN/unreachable)."""
+    """Shortest step time [s]; also the step time where the LIP never reaches the target, unless
+    ``unreachable_step_time`` is set."""
     t_max: float = 0.5
     """Longest step time [s]."""
     unreachable_step_time: float | None = None
