@@ -97,17 +97,9 @@ def stone_visits(stance_hist: torch.Tensor, last_k: torch.Tensor, success: torch
 def riser_contact(env) -> torch.Tensor:
     """Which worlds have a robot-terrain contact (not the torso) whose normal is more horizontal than
     60 degrees from vertical (``|n_z| < 0.5``): a foot or shin pushing on a stone's side or edge
-    rather than standing on its top. ``[num_envs]`` bool; reads MuJoCo-Warp's whole contact buffer."""
-    robot = env.robot
-    c = robot.sim.contact
-    geom = c.geom.long().clamp_min(0)
-    role = torch.maximum(robot.geom_role[geom[:, 0]], robot.geom_role[geom[:, 1]])
-    slot = torch.arange(geom.shape[0], device=geom.device)
-    flat_normal = c.frame[:, 0, 2].abs() < 0.5  # frame row 0 is the contact normal
-    hit = (slot < robot.sim.data.nacon) & (c.dist <= 0) & (role >= 0) & (role != 2) & flat_normal
-    out = torch.zeros(env.num_envs, dtype=torch.bool, device=geom.device)
-    out[c.worldid.long()[hit].clamp(0, env.num_envs - 1)] = True
-    return out
+    rather than standing on its top. ``[num_envs]`` bool (``Robot.side_contact_flags``)."""
+    flags = env.robot.side_contact_flags(0.5)  # [N, 4]: left sole, right sole, torso, other
+    return flags[:, [0, 1, 3]].any(dim=-1)
 
 
 def _bin_names(edges: tuple[float, ...], fmt: str) -> list[str]:
@@ -116,21 +108,26 @@ def _bin_names(edges: tuple[float, ...], fmt: str) -> list[str]:
     return [f"< {edges[0]:{fmt}}"] + inner + [f">= {edges[-1]:{fmt}}"]
 
 
+def before_last_stone(visits: dict[str, torch.Tensor], num_stones: int) -> dict[str, torch.Tensor]:
+    """The visits of footholds ``0 .. num_stones - 1``, whose next foothold is a stone; those on the
+    last stone and the end platform (rise 0 by construction) would fill the bins around 0 with safe
+    visits."""
+    keep = visits["stone"] < num_stones
+    return {key: val[keep] for key, val in visits.items()}
+
+
 def print_hazard(visits: dict[str, torch.Tensor], num_stones: int, title: str) -> None:
     """Failure rate per stone visit by rise and by gap to the next stone (Wilson 95 % intervals), and
-    failures / visits in their cross table.
-
-    Only visits of footholds ``0 .. num_stones - 1`` count (the next foothold is a stone); those on
-    the last stone and the end platform (rise 0 by construction) would fill the bin around 0 with
-    safe visits. Failures there are counted in a line of their own.
+    failures / visits in their cross table, over :func:`before_last_stone`'s visits; the failures
+    left out are counted in a line of their own.
     """
-    beyond = visits["stone"] >= num_stones
-    failed = visits["failed"][~beyond]
+    kept = before_last_stone(visits, num_stones)
+    failed = kept["failed"]
     print(f"{title}: failures on the last stone or the end platform (left out below): "
-          f"{int(visits['failed'][beyond].sum())}")
+          f"{int(visits['failed'].sum()) - int(failed.sum())}")
     bins = {}
     for key, edges, fmt in (("rise", RISE_BIN_EDGES, "+.2f"), ("gap", GAP_BIN_EDGES, ".2f")):
-        values = visits[key][~beyond]
+        values = kept[key]
         bins[key] = torch.bucketize(values, torch.tensor(edges, dtype=values.dtype), right=True)
         names = _bin_names(edges, fmt)
         print(f"{title}: failure hazard per stone visit by {key} to the next stone [m]")
@@ -154,13 +151,14 @@ def print_hazard(visits: dict[str, torch.Tensor], num_stones: int, title: str) -
 
 
 def print_riser_contacts(visits: dict[str, torch.Tensor], num_stones: int, title: str) -> None:
-    """Riser-contact steps per stone visit (see :func:`riser_contact`): step-ups at short spacing
-    (rise >= 0.03 m, gap < 0.40 m) against the other visits, and visits that failed against the rest."""
+    """Riser-contact steps per stone visit (see :func:`riser_contact`; :func:`before_last_stone`'s
+    visits): step-ups at short spacing (rise >= 0.03 m, gap < 0.40 m) against the other visits, and
+    visits that failed against the rest."""
     if "riser_steps" not in visits:
         return
-    keep = visits["stone"] < num_stones
-    steps, failed = visits["riser_steps"][keep].double(), visits["failed"][keep]
-    short_up = (visits["rise"][keep] >= 0.03) & (visits["gap"][keep] < 0.40)
+    kept = before_last_stone(visits, num_stones)
+    steps, failed = kept["riser_steps"].double(), kept["failed"]
+    short_up = (kept["rise"] >= 0.03) & (kept["gap"] < 0.40)
     print(f"{title}: riser-contact control steps per stone visit (mean; share of visits with any)")
     for name, sel in (("step up >= 0.03 m, gap < 0.40 m", short_up), ("other visits", ~short_up),
                       ("visits that failed", failed), ("visits that did not", ~failed)):

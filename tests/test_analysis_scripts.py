@@ -241,8 +241,13 @@ def test_riser_contact_reads_side_contacts_of_robot_geoms_only():
                               worldid=torch.tensor([w for _, w, *_ in slots], dtype=torch.int32),
                               dist=torch.tensor([d for *_, d, _ in slots]),
                               frame=torch.tensor([frame(t) for *_, t in slots]))
-    sim = SimpleNamespace(contact=contact, data=SimpleNamespace(nacon=torch.tensor([5], dtype=torch.int32)))
-    env = SimpleNamespace(num_envs=4, robot=SimpleNamespace(sim=sim, geom_role=roles))
+    sim = SimpleNamespace(contact=contact, data=SimpleNamespace(nacon=torch.tensor([5], dtype=torch.int32)),
+                          num_envs=4)
+    # the real Robot's contact scan over this buffer (its index tables set by hand, no model)
+    from robot_rl.envs.robot import Robot
+    robot = Robot.__new__(Robot)
+    robot.sim, robot.geom_role, robot.num_contact_roles, robot._contact_slots = sim, roles, 4, None
+    env = SimpleNamespace(num_envs=4, robot=robot)
     assert sd.riser_contact(env).tolist() == [True, False, True, False]
 
 

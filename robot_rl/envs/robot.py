@@ -179,7 +179,14 @@ class Robot:
         """
         return self._cached("contact_flags", lambda: self._contact_flags(0.0))
 
-    def _contact_flags(self, max_dist: float) -> torch.Tensor:
+    def side_contact_flags(self, max_abs_normal_z: float = 0.5) -> torch.Tensor:
+        """Like :meth:`contact_flags`, counting only contacts whose normal is more horizontal than
+        ``|n_z| < max_abs_normal_z`` (0.5: more than 60 degrees from vertical), i.e. a part pushing on
+        a stone's side or edge rather than standing on a top. ``[num_envs, 4]`` bool; not cached
+        (diagnostics)."""
+        return self._contact_flags(0.0, max_abs_normal_z)
+
+    def _contact_flags(self, max_dist: float, max_abs_normal_z: float | None = None) -> torch.Tensor:
         """Scan the whole contact buffer (``naconmax`` slots) with a validity mask: no host sync.
 
         Slots that hold no robot-terrain contact (most of the buffer: unused slots, terrain pairs)
@@ -196,6 +203,8 @@ class Robot:
         role = torch.maximum(self.geom_role[geom[:, 0].long().clamp_min(0)],
                              self.geom_role[geom[:, 1].long().clamp_min(0)])
         valid = (slot < self.sim.data.nacon) & (dist <= max_dist) & (role >= 0)
+        if max_abs_normal_z is not None:
+            valid &= c.frame[:, 0, 2].abs() < max_abs_normal_z  # frame row 0 is the contact normal
         bins = self.sim.num_envs * self.num_contact_roles
         flat = torch.where(valid, world.clamp(0, self.sim.num_envs - 1) * self.num_contact_roles + role,
                            bins + slot % _SCRATCH_BINS)
