@@ -308,8 +308,8 @@ def main(argv=None) -> int:
     if args.json:
         record = {"checkpoint": str(args.checkpoint), "terrain": args.terrain, "difficulty": args.difficulty,
                   "seed": args.seed, "overrides": list(args.override), "num_envs": n, "num_stones": num_stones, "num_failed": int((~ok).sum()),
-                  "visits": {key: [round(v, 4) for v in val.tolist()] if val.is_floating_point() else val.tolist()
-                             for key, val in visits.items()}}
+                  # unrounded: --pool must put every visit into the bin this run did
+                  "visits": {key: val.tolist() for key, val in visits.items()}}
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(args.json).with_suffix(".tmp")
         tmp.write_text(json.dumps(record))
