@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from robot_rl.config import ConfigError, load_yaml
-from robot_rl.training.checkpoints import latest_checkpoint, resolve_checkpoint
+from robot_rl.training.checkpoints import compose_ppo_checkpoint, inference_checkpoint, latest_checkpoint, resolve_checkpoint
 from robot_rl.training.train import resolve_train_cfg, train
 
 
@@ -158,6 +158,38 @@ def test_a_frozen_actor_normaliser_keeps_the_statistics_it_was_loaded_with(tmp_p
     assert after["true"]["actor_state_dict"]["obs_normalizer.count"] == init["actor_state_dict"]["obs_normalizer.count"]
     assert not torch.equal(after["true"]["critic_state_dict"][key], init["critic_state_dict"][key])
     assert not torch.equal(after["false"]["actor_state_dict"][key], init["actor_state_dict"][key])
+
+
+def test_a_composed_start_state_trains_with_one_runs_actor_and_the_others_critic(tmp_path):
+    """compose_ppo_checkpoint: a shipped (actor-only) policy plus a sibling run's critic is a
+    start state that init_checkpoint loads strictly; the first update starts from exactly those
+    weights (the actor normaliser is frozen, so its statistics are the actor run's)."""
+    runs = {seed: train(_cfg(tmp_path / f"s{seed}", f"seed={seed}")) for seed in (1, 2)}
+    states = {seed: torch.load(latest_checkpoint(run), weights_only=False) for seed, run in runs.items()}
+    shipped = tmp_path / "shipped.pt"
+    torch.save(inference_checkpoint(states[1]), shipped)
+    with pytest.raises(ValueError, match="no critic_state_dict"):
+        compose_ppo_checkpoint(shipped, shipped, tmp_path / "bad.pt")
+    with pytest.raises(FileNotFoundError):
+        compose_ppo_checkpoint(tmp_path / "missing.pt", latest_checkpoint(runs[2]), tmp_path / "bad.pt")
+    start = torch.load(compose_ppo_checkpoint(shipped, latest_checkpoint(runs[2]), tmp_path / "start.pt"),
+                       weights_only=False)
+    assert start["iter"] == 0 and start["infos"] is None
+    for role, seed in (("actor", 1), ("critic", 2)):
+        for k, v in states[seed][f"{role}_state_dict"].items():
+            assert torch.equal(start[f"{role}_state_dict"][k], v), (role, k)
+    assert not torch.equal(start["critic_state_dict"]["mlp.0.weight"], states[1]["critic_state_dict"]["mlp.0.weight"])
+    run = train(_cfg(tmp_path / "c", f"init_checkpoint={tmp_path / 'start.pt'}", "agent.actor.freeze_normalizer=true"))
+    after = torch.load(latest_checkpoint(run), weights_only=False)["actor_state_dict"]
+    assert torch.equal(after["obs_normalizer._mean"], states[1]["actor_state_dict"]["obs_normalizer._mean"])
+
+
+def test_the_all_levels_continuation_draws_random_levels_at_full_noise():
+    root = Path(__file__).parents[1] / "configs"
+    cfg = resolve_train_cfg([root / "finetune.yaml", root / "finetune_all_levels.yaml"], ["device=cpu"])
+    assert cfg.env.levels.mode == "random" and cfg.agent.actor.freeze_normalizer
+    assert cfg.env.curriculum["policy_noise"].params == {"group": "policy", "ramp_steps": 0}
+    assert cfg.env.observations["policy"].enable_noise
 
 
 def test_the_finetune_freezes_its_actor_normaliser():

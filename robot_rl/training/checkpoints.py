@@ -38,6 +38,32 @@ def inference_checkpoint(checkpoint: dict) -> dict:
     return slim
 
 
+def compose_ppo_checkpoint(actor_from: str | os.PathLike, critic_from: str | os.PathLike,
+                           out: str | os.PathLike) -> Path:
+    """A PPO start state (``init_checkpoint``) from two runs: the actor (weights, input normaliser,
+    action std) of ``actor_from``'s ``actor_state_dict``, the critic of ``critic_from``'s
+    ``critic_state_dict``; iteration 0, no optimiser or env state. Written atomically to ``out``.
+
+    Why: a shipped policy keeps its actor only (``inference_checkpoint``), so training it on with
+    PPO needs a critic from elsewhere; one trained on the same observations and rewards (a sibling
+    run) starts far closer to the actor's values than a random one.
+
+    Raises FileNotFoundError for a missing file and ValueError when a source lacks the part it is
+    asked for (a distilled student keeps ``student_state_dict`` and no action std: build its start
+    state with ``pipeline.finetune_init_checkpoint``).
+    """
+    parts = {}
+    for role, path in (("actor", actor_from), ("critic", critic_from)):
+        path = resolve_checkpoint(path)
+        state = torch.load(path, map_location="cpu", weights_only=False)
+        key = f"{role}_state_dict"
+        if not isinstance(state, dict) or key not in state:
+            found = sorted(state) if isinstance(state, dict) else type(state).__name__
+            raise ValueError(f"{path} has no {key} to take the {role} from (keys: {found})")
+        parts[key] = state[key]
+    return atomic_torch_save({**parts, "iter": 0, "infos": None}, out)
+
+
 def latest_checkpoint(run_dir: str | os.PathLike) -> Path | None:
     """The ``model_<it>.pt`` with the highest iteration in ``run_dir``, or None."""
     run_dir = Path(run_dir)
