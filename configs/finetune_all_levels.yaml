@@ -5,7 +5,8 @@
 # stone spacing with small step-ups is ~4 times as common as at d = 1 and where the shipped student
 # fails most (docs/training.md). Not the whole story: the no-momentum finetune sat at level 9 for
 # its last ~1700 iterations too and scores 0.997 at d = 0.5. Levels drawn uniformly from
-# 0..max_level each episode, as in the distillation. Continue a finetuned student with a start state from compose_checkpoint.py:
+# 0..max_level each episode, as in the distillation. Continue a finetuned student with a start
+# state from scripts/compose_checkpoint.py:
 #   robot-rl train configs/finetune.yaml configs/finetune_all_levels.yaml init_checkpoint=<start state>
 env:
   levels:
