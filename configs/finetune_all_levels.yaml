@@ -1,10 +1,11 @@
 # Finetune continuation (not in the paper): every difficulty again, at full observation noise.
 # The paper's curriculum never demotes, so the proposed finetune had every world at level 9
-# (d in [0.9, 1]) from iteration ~4000 to its end at 5982 (Terrain/level_mean 9.0 in
-# docs/figures/finetune_s9_h100.csv): its last third saw no mid-difficulty course, where short
-# stone spacing with small step-ups is ~4 times as common as at d = 1 and where the shipped student
-# fails most (docs/training.md). Not the whole story: the no-momentum finetune sat at level 9 for
-# its last ~1700 iterations too and scores 0.997 at d = 0.5. Levels drawn uniformly from
+# (d in [0.9, 1]) from iteration 4142 to its end at 5981 (Terrain/level_mean in
+# docs/figures/finetune_s9_h100.csv): its last 1840 iterations saw no mid-difficulty course, where
+# short stone spacing with small step-ups is ~4 times as common as at d = 1 and where the shipped
+# student fails most (docs/training.md). Not a proven cause: the no-momentum finetune had every
+# world at level 9 for its last 938 iterations (from 3231 of 4168) and scores 0.997 at d = 0.5.
+# This run trains on the failing courses again. Levels drawn uniformly from
 # 0..max_level each episode, as in the distillation. Continue a finetuned student with a start
 # state from scripts/compose_checkpoint.py:
 #   robot-rl train configs/finetune.yaml configs/finetune_all_levels.yaml init_checkpoint=<start state>
