@@ -45,8 +45,9 @@ def compose_ppo_checkpoint(actor_from: str | os.PathLike, critic_from: str | os.
     ``critic_state_dict``; iteration 0, no optimiser or env state. Written atomically to ``out``.
 
     Why: a shipped policy keeps its actor only (``inference_checkpoint``), so training it on with
-    PPO needs a critic from elsewhere; one trained on the same observations and rewards (a sibling
-    run) starts far closer to the actor's values than a random one.
+    PPO needs a critic from elsewhere: a sibling run's (same observations, same or similar rewards)
+    is a warm start, as the teacher's critic is for the pipeline's finetune. Shapes are not checked
+    here; ``init_checkpoint`` loads strictly and names any mismatch.
 
     Raises FileNotFoundError for a missing file and ValueError when a source lacks the part it is
     asked for (a distilled student keeps ``student_state_dict`` and no action std: build its start
