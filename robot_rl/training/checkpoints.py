@@ -38,11 +38,18 @@ def inference_checkpoint(checkpoint: dict) -> dict:
     return slim
 
 
+def save_ppo_start_state(actor_state: dict, critic_state: dict, out: str | os.PathLike) -> Path:
+    """Write a PPO start state for ``init_checkpoint``: actor and critic weights, iteration 0, no
+    optimiser or env state (``infos`` None); atomically."""
+    return atomic_torch_save({"actor_state_dict": actor_state, "critic_state_dict": critic_state,
+                              "iter": 0, "infos": None}, out)
+
+
 def compose_ppo_checkpoint(actor_from: str | os.PathLike, critic_from: str | os.PathLike,
                            out: str | os.PathLike) -> Path:
     """A PPO start state (``init_checkpoint``) from two runs: the actor (weights, input normaliser,
     action std) of ``actor_from``'s ``actor_state_dict``, the critic of ``critic_from``'s
-    ``critic_state_dict``; iteration 0, no optimiser or env state. Written atomically to ``out``.
+    ``critic_state_dict``, written to ``out`` by :func:`save_ppo_start_state`.
 
     Why: a shipped policy keeps its actor only (``inference_checkpoint``), so training it on with
     PPO needs a critic from elsewhere: a sibling run's (same observations, same or similar rewards)
@@ -62,7 +69,7 @@ def compose_ppo_checkpoint(actor_from: str | os.PathLike, critic_from: str | os.
             found = sorted(state) if isinstance(state, dict) else type(state).__name__
             raise ValueError(f"{path} has no {key} to take the {role} from (keys: {found})")
         parts[key] = state[key]
-    return atomic_torch_save({**parts, "iter": 0, "infos": None}, out)
+    return save_ppo_start_state(parts["actor_state_dict"], parts["critic_state_dict"], out)
 
 
 def latest_checkpoint(run_dir: str | os.PathLike) -> Path | None:

@@ -27,7 +27,7 @@ import torch
 
 from robot_rl.config import ConfigError
 from robot_rl.sim import resolve_device
-from robot_rl.training.checkpoints import atomic_torch_save, checkpoint_iteration, latest_checkpoint
+from robot_rl.training.checkpoints import checkpoint_iteration, latest_checkpoint, save_ppo_start_state
 from robot_rl.training.curves import COURSE_COMPLETED_TAG, recent_mean
 from robot_rl.training.train import TrainCfg, resolve_train_cfg, train
 from robot_rl.utils.files import atomic_write_text
@@ -163,8 +163,7 @@ def finetune_init_checkpoint(distill_ckpt: Path, teacher_ckpt: Path, out: Path) 
     for key, value in teacher["actor_state_dict"].items():
         if key.startswith("distribution."):
             actor[key] = value.clone()
-    state = {"actor_state_dict": actor, "critic_state_dict": teacher["critic_state_dict"], "iter": 0, "infos": None}
-    return atomic_torch_save(state, out)
+    return save_ppo_start_state(actor, teacher["critic_state_dict"], out)
 
 
 def _stage_cfg(cfg: PipelineCfg, stage: str, folder: Path, extra: list[str]) -> TrainCfg:
