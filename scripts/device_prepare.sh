@@ -23,13 +23,20 @@ set -euo pipefail
 root=$(git rev-parse --show-toplevel)
 cd "$root"
 force=${FORCE:-}
+# docs/, policies/ and runs/ are moved aside while the parts are cut and the carry is counted,
+# and always put back (the EXIT trap): the calls are made with them aside, the commits with them in
 aside=$(mktemp -d "${TMPDIR:-/tmp}/robot_rl_aside.XXXXXX")
 moved=()
-restore() {  # put the folders moved aside back, whatever happened
-  for d in "${moved[@]}"; do mv "$aside/$d" "$root/$d"; done
-  rmdir "$aside" 2>/dev/null || true
+move_aside() {
+  for d in docs policies runs; do
+    if [ -e "$d" ]; then mv "$d" "$aside/$d"; moved+=("$d"); fi
+  done
 }
-trap restore EXIT
+restore() {
+  for d in "${moved[@]}"; do mv "$aside/$d" "$root/$d"; done
+  moved=()
+}
+trap 'restore; rmdir "$aside" 2>/dev/null || true' EXIT
 
 if [ -n "$force" ] || ! ls .device/w*/warp.part.* > /dev/null 2>&1; then
   # the shared stage script starts with `rm -rf .device`: keep what was built before
@@ -42,12 +49,9 @@ if [ -n "$force" ] || ! ls .device/w*/warp.part.* > /dev/null 2>&1; then
 fi
 
 if [ -n "$force" ] || [ ! -f .device/s3/site.sha256 ] || [ ! -f .device/s1/site.part.00 ]; then
-  for d in docs policies runs; do
-    if [ -e "$d" ]; then mv "$d" "$aside/"; moved+=("$d"); fi
-  done
+  move_aside
   bash scripts/device_stage.sh
-  restore; moved=()
-  trap restore EXIT
+  restore
 fi
 
 init=.device/continue_init/proposed5981_nmcritic.pt
@@ -69,9 +73,7 @@ if [ -n "$force" ] || ! ls .device/rsl6/rsl_rl_lib-6.*.whl > /dev/null 2>&1; the
 fi
 
 # what each call of the plan carries, with docs/, policies/ and runs/ aside as when it is made
-for d in docs policies runs; do
-  if [ -e "$d" ]; then mv "$d" "$aside/"; moved+=("$d"); fi
-done
+move_aside
 status=0
 echo "call 1 (bootstrap):";          bash scripts/device_carry.sh .device/s1 .device/s3 || status=1
 cache=(); [ -f .device/warp_cache.tgz ] && cache=(.device/warp_cache.tgz)
