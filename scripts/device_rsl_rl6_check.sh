@@ -25,9 +25,11 @@ for path in "$five" "$six"; do
 done | tee "$OUT/rsl6_train.txt"
 # warp's kernel cache, as device_run.sh restores it (one compile less)
 export WARP_CACHE_PATH=$HOME/.cache/warp
-[ -f .device/warp_cache.tgz ] && mkdir -p "$HOME/.cache" && tar -xzf .device/warp_cache.tgz -C "$HOME/.cache"
+# without one, gpu_check.py compiles them first (~76 s on an H100): give it half the call, not a third
+check_share=2
+[ -f .device/warp_cache.tgz ] && mkdir -p "$HOME/.cache" && tar -xzf .device/warp_cache.tgz -C "$HOME/.cache" && check_share=3
 
-PYTHONPATH=$six timeout $(( $(left) / 3 )) python3 scripts/gpu_check.py --num-envs 256 --steps 20 \
+PYTHONPATH=$six timeout $(( $(left) / check_share )) python3 scripts/gpu_check.py --num-envs 256 --steps 20 \
   --out "$OUT/gpu_check_rsl6.json" > "$W/gpu_check.log" 2>&1; echo "gpu_check under 6.x: exit $?" | tee -a "$OUT/rsl6_train.txt"
 grep -E '"(ok|max_weight_diff|captured|capture_error)"' "$OUT/gpu_check_rsl6.json" 2>/dev/null || tail -n 20 "$W/gpu_check.log"
 
