@@ -44,8 +44,7 @@ if [ -n "$force" ] || ! ls .device/w*/warp.part.* > /dev/null 2>&1; then
   for p in continue_init rsl6 warp_cache.tgz; do [ -e ".device/$p" ] && mv ".device/$p" "$keep/"; done
   bash ../shared/device/stage.sh gymnasium==1.4.0 farama-notifications==0.0.6 cloudpickle==3.1.3
   for p in "$keep"/* ; do [ -e "$p" ] && mv "$p" .device/; done
-  rmdir "$keep"
-  rm -rf .device/s1  # the site parts are cut from these wheels: cut them again
+  rmdir "$keep"  # (the site parts went with the rest of .device/: the next step cuts them again)
 fi
 
 if [ -n "$force" ] || [ ! -f .device/s3/site.sha256 ] || [ ! -f .device/s1/site.part.00 ]; then
