@@ -171,3 +171,23 @@ def test_an_episode_log_is_left_out_when_only_broken_worlds_ended(env):
     assert done.tolist() == [False, False, False, True]
     assert not any(k.startswith("Episode") for k in extras["log"])  # not a success rate of 0
     assert float(extras["log"]["Health/nonfinite_resets"]) >= 1
+
+
+def test_weighted_random_levels_put_every_course_where_the_weights_say():
+    """``env.levels.random_weights`` reaches the masked reset path: all weight on level 9, every
+    world's course is at level 9; weights without the 'random' mode are an error that says so."""
+    cfg = task_cfg_factory("G1-Stones-Teacher")()
+    cfg.num_envs = 3
+    cfg.levels.mode = "random"
+    cfg.levels.random_weights = [0.0] * 9 + [1.0]
+    e = ManagerBasedRLEnv(cfg, device="cpu")
+    try:
+        e.reset()
+        assert e.terrain.levels_now().tolist() == [9, 9, 9]
+        e.terrain.reset_masked(torch.tensor([True, False, True]), torch.zeros(3, dtype=torch.bool))
+        assert e.terrain.levels_now().tolist() == [9, 9, 9]
+    finally:
+        e.close()
+    cfg.levels.mode = "curriculum"
+    with pytest.raises(ValueError, match="set env.levels.mode=random"):
+        ManagerBasedRLEnv(cfg, device="cpu")

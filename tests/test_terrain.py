@@ -13,6 +13,7 @@ from robot_rl.terrains import (
     TerrainCurriculum,
     TerrainType,
     grid_pattern,
+    level_cdf,
     random_levels,
     terrain_height,
 )
@@ -262,6 +263,26 @@ def test_curriculum_promotion_no_demotion_cap():
     lv = random_levels(cfg, 1000, torch.Generator().manual_seed(0))
     assert lv.min() == 0 and lv.max() == 2
 
+
+
+def test_weighted_random_levels_follow_their_weights_and_never_draw_a_zero_weight():
+    cfg = TerrainConfig(max_level=3)
+    cdf = level_cdf([0, 1, 0, 3], cfg.max_level)
+    assert torch.allclose(cdf, torch.tensor([0.0, 0.25, 0.25, 1.0]))
+    lv = random_levels(cfg, 40000, torch.Generator().manual_seed(0), cdf=cdf)
+    frac = torch.bincount(lv, minlength=4).double() / lv.numel()
+    assert frac[0] == 0 and frac[2] == 0  # weight 0: never
+    assert abs(frac[1].item() - 0.25) < 0.01 and abs(frac[3].item() - 0.75) < 0.01  # binomial sd ~0.002
+    # one level only: every draw, even a uniform sample at rounding distance below 1
+    only_top = random_levels(cfg, 1000, torch.Generator().manual_seed(1), cdf=level_cdf([0, 0, 0, 2.5], 3))
+    assert (only_top == 3).all()
+
+
+@pytest.mark.parametrize("weights, match", [([1, 1], "one entry per level"), ([1, -1, 1], "non-negative"),
+                                            ([0, 0, 0], "not all zero"), ([1, float("nan"), 1], "finite")])
+def test_bad_level_weights_are_errors_that_say_why(weights, match):
+    with pytest.raises(ValueError, match=match):
+        level_cdf(weights, 2)
 
 def test_config_validation():
     with pytest.raises(ValueError, match="type_proportions"):

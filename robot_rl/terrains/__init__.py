@@ -2,7 +2,7 @@
 
 from robot_rl.terrains.config import HeightScanConfig, TerrainConfig, TerrainType
 from robot_rl.terrains.courses import CourseTable
-from robot_rl.terrains.curriculum import TerrainCurriculum, random_levels
+from robot_rl.terrains.curriculum import TerrainCurriculum, level_cdf, random_levels
 from robot_rl.terrains.height_scan import (
     HeightScanner,
     grid_pattern,
@@ -34,6 +34,7 @@ __all__ = [
     "add_stones_to_spec",
     "default_course",
     "grid_pattern",
+    "level_cdf",
     "random_levels",
     "scan_points_w",
     "stone_body_name",

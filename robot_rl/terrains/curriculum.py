@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+from typing import Sequence
+
 import torch
 
 from robot_rl.terrains.config import TerrainConfig
@@ -88,7 +91,35 @@ def level_fractions(levels: torch.Tensor, num_levels: int) -> torch.Tensor:
 
 
 def random_levels(
-    cfg: TerrainConfig, n: int, generator: torch.Generator | None = None, device: torch.device | str = "cpu"
+    cfg: TerrainConfig,
+    n: int,
+    generator: torch.Generator | None = None,
+    device: torch.device | str = "cpu",
+    cdf: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """[n] levels drawn uniformly from ``[0, cfg.max_level]`` (training without a curriculum)."""
-    return torch.randint(0, cfg.max_level + 1, (n,), generator=generator, device=device)
+    """[n] levels drawn from ``[0, cfg.max_level]`` (training without a curriculum): uniformly, or
+    from the distribution whose cumulative probabilities ``cdf`` [max_level + 1] holds
+    (``level_cdf``, built once: this is called on every reset).
+
+    The weighted draw inverts the cdf at one uniform sample per world (``rand`` + ``searchsorted``):
+    no host sync, so it can run inside a captured CUDA graph."""
+    if cdf is None:
+        return torch.randint(0, cfg.max_level + 1, (n,), generator=generator, device=device)
+    u = torch.rand(n, generator=generator, device=device)
+    # right=True: a level of weight 0 (a flat step of the cdf) is never drawn; the clamp keeps a
+    # float32 rounding of cdf[-1] below 1 from indexing past the last level
+    return torch.searchsorted(cdf, u, right=True).clamp_(max=cfg.max_level)
+
+
+def level_cdf(weights: Sequence[float], max_level: int, device: torch.device | str = "cpu") -> torch.Tensor:
+    """[max_level + 1] float32 cumulative probabilities of levels ``0..max_level`` drawn with
+    probability proportional to ``weights``; raises ``ValueError`` saying what is wrong when the
+    weights cannot weight those levels."""
+    w = [float(x) for x in weights]
+    if len(w) != max_level + 1:
+        raise ValueError(f"level weights need one entry per level 0..max_level = {max_level} "
+                         f"({max_level + 1} entries), got {len(w)}: {w}")
+    if any(not math.isfinite(x) or x < 0 for x in w) or sum(w) <= 0:
+        raise ValueError(f"level weights must be finite, non-negative and not all zero, got {w}")
+    cum = torch.cumsum(torch.tensor(w, dtype=torch.float64), 0)
+    return (cum / cum[-1]).to(device=device, dtype=torch.float32)

@@ -15,7 +15,7 @@ from robot_rl.terrains import (
     TerrainCurriculum,
     terrain_height_sorted,
 )
-from robot_rl.terrains.curriculum import level_fractions, random_levels
+from robot_rl.terrains.curriculum import level_cdf, level_fractions, random_levels
 
 
 _TABLE_FIELDS = ("box_center_w", "box_half_size", "footholds_w", "spawn_pos_w", "goal_x", "terrain_type",
@@ -28,8 +28,14 @@ class LevelCfg:
     """How each world's difficulty level is chosen when its course is regenerated."""
 
     mode: Literal["curriculum", "random", "fixed"] = "curriculum"
-    """'curriculum': promote after consecutive successes (never demote); 'random': uniform over
-    [0, max_level] (distillation); 'fixed': every world at ``fixed_level`` (evaluation)."""
+    """'curriculum': promote after consecutive successes (never demote); 'random': drawn over
+    [0, max_level], uniformly unless ``random_weights`` says otherwise (distillation); 'fixed': every
+    world at ``fixed_level`` (evaluation)."""
+
+    random_weights: list[float] | None = None
+    """'random' mode only: relative weight of each level 0..max_level (one non-negative entry per
+    level, e.g. ``[1, 1, 1, 1, 1, 1, 1, 1, 1, 9]`` puts half the courses at level 9); None draws
+    uniformly."""
 
     fixed_level: int = 0
     """Level used in 'fixed' mode."""
@@ -55,6 +61,15 @@ class TerrainManager:
         self._scratch = CourseTable(cfg, n, dev, compile_build=env.cfg.compile_resets and dev.type == "cuda")
         self.generator = torch.Generator(device=dev)
         self.generator.manual_seed(env.seed + 17)
+        self._level_cdf = None  # [max_level + 1] cumulative level probabilities of a weighted 'random' draw
+        if level_cfg.random_weights is not None:
+            if level_cfg.mode != "random":
+                raise ValueError(f"env.levels.random_weights weights the 'random' mode's draw, but env.levels.mode is "
+                                 f"'{level_cfg.mode}': set env.levels.mode=random or drop the weights")
+            try:
+                self._level_cdf = level_cdf(level_cfg.random_weights, cfg.max_level, dev)
+            except ValueError as e:
+                raise ValueError(f"env.levels.random_weights: {e}") from None
 
     def levels_for(self, env_ids: torch.Tensor, success: torch.Tensor | None) -> torch.Tensor:
         """Levels [k] of the next courses of ``env_ids`` (curriculum: after recording ``success``)."""
@@ -67,7 +82,7 @@ class TerrainManager:
     def _drawn_levels(self, n: int, generator: torch.Generator | None) -> torch.Tensor:
         """Levels [n] in the 'random' and 'fixed' modes."""
         if self.level_cfg.mode == "random":
-            return random_levels(self.cfg, n, generator, self.env.device)
+            return random_levels(self.cfg, n, generator, self.env.device, cdf=self._level_cdf)
         return torch.full((n,), self.level_cfg.fixed_level, device=self.env.device, dtype=torch.long)
 
     def reset(self, env_ids: torch.Tensor, success: torch.Tensor | None = None) -> None:
