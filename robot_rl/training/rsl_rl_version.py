@@ -24,9 +24,10 @@ from functools import lru_cache
 from importlib import metadata
 
 SUPPORTED_MAJORS = (5, 6)
-"""The rsl-rl-lib major versions robot_rl's subclasses follow. pyproject still installs 5.x, what every
-result was trained with, until 6.x is checked on the GPU (``scripts/device_rsl_rl6_check.sh``); CI
-runs the rsl-rl-sensitive tests under both (``tests/test_rsl_rl_other_major.py``)."""
+"""The rsl-rl-lib major versions robot_rl's subclasses follow; pyproject allows both. CI runs the
+rsl-rl-sensitive tests under both (``tests/test_rsl_rl_other_major.py``), and 6.x was checked on an
+H100 (``scripts/device_rsl_rl6_check.sh``: the graphed learners against rsl-rl's own, training and
+resuming at 5.x's speed)."""
 
 REQUIREMENT = "rsl-rl-lib>=5.0,<7"
 """What works, as pip spells it (the error for another major version names it)."""
