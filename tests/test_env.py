@@ -175,7 +175,8 @@ def test_an_episode_log_is_left_out_when_only_broken_worlds_ended(env):
 
 def test_weighted_random_levels_put_every_course_where_the_weights_say():
     """``env.levels.random_weights`` reaches the masked reset path: all weight on level 9, every
-    world's course is at level 9; weights without the 'random' mode are an error that says so."""
+    world's course is at level 9. The evaluation of such a run ('fixed' mode) ignores them; with the
+    curriculum they are an error that says so."""
     cfg = task_cfg_factory("G1-Stones-Teacher")()
     cfg.num_envs = 3
     cfg.levels.mode = "random"
@@ -186,6 +187,13 @@ def test_weighted_random_levels_put_every_course_where_the_weights_say():
         assert e.terrain.levels_now().tolist() == [9, 9, 9]
         e.terrain.reset_masked(torch.tensor([True, False, True]), torch.zeros(3, dtype=torch.bool))
         assert e.terrain.levels_now().tolist() == [9, 9, 9]
+    finally:
+        e.close()
+    cfg.levels.mode, cfg.levels.fixed_level = "fixed", 2
+    e = ManagerBasedRLEnv(cfg, device="cpu")
+    try:
+        e.reset()
+        assert e.terrain.levels_now().tolist() == [2, 2, 2]
     finally:
         e.close()
     cfg.levels.mode = "curriculum"

@@ -35,7 +35,8 @@ class LevelCfg:
     random_weights: list[float] | None = None
     """'random' mode only: relative weight of each level 0..max_level (one non-negative entry per
     level, e.g. ``[1, 1, 1, 1, 1, 1, 1, 1, 1, 9]`` puts half the courses at level 9); None draws
-    uniformly."""
+    uniformly. 'fixed' mode ignores them (the evaluation of a run trained with them); with
+    'curriculum' they are an error."""
 
     fixed_level: int = 0
     """Level used in 'fixed' mode."""
@@ -62,7 +63,8 @@ class TerrainManager:
         self.generator = torch.Generator(device=dev)
         self.generator.manual_seed(env.seed + 17)
         self._level_cdf = None  # [max_level + 1] cumulative level probabilities of a weighted 'random' draw
-        if level_cfg.random_weights is not None:
+        if level_cfg.random_weights is not None and level_cfg.mode != "fixed":
+            # 'fixed' ignores them: the evaluation tools set it on a run's config, whatever that trained with
             if level_cfg.mode != "random":
                 raise ValueError(f"env.levels.random_weights weights the 'random' mode's draw, but env.levels.mode is "
                                  f"'{level_cfg.mode}': set env.levels.mode=random or drop the weights")
