@@ -264,7 +264,6 @@ def test_curriculum_promotion_no_demotion_cap():
     assert lv.min() == 0 and lv.max() == 2
 
 
-
 def test_weighted_random_levels_follow_their_weights_and_never_draw_a_zero_weight():
     cfg = TerrainConfig(max_level=3)
     cdf = level_cdf([0, 1, 0, 3], cfg.max_level)
@@ -283,6 +282,7 @@ def test_weighted_random_levels_follow_their_weights_and_never_draw_a_zero_weigh
 def test_bad_level_weights_are_errors_that_say_why(weights, match):
     with pytest.raises(ValueError, match=match):
         level_cdf(weights, 2)
+
 
 def test_config_validation():
     with pytest.raises(ValueError, match="type_proportions"):

@@ -192,7 +192,6 @@ def test_the_all_levels_continuation_draws_random_levels_at_full_noise():
     assert cfg.env.observations["policy"].enable_noise
 
 
-
 def test_the_half_top_continuation_weights_level_nine_like_the_other_nine_together():
     root = Path(__file__).parents[1] / "configs"
     files = [root / "finetune.yaml", root / "finetune_all_levels.yaml", root / "finetune_levels_half_top.yaml"]
@@ -200,6 +199,7 @@ def test_the_half_top_continuation_weights_level_nine_like_the_other_nine_togeth
     w = cfg.env.levels.random_weights
     assert cfg.env.levels.mode == "random" and len(w) == cfg.env.terrain.max_level + 1
     assert w[-1] == sum(w[:-1]) and len(set(w[:-1])) == 1  # half at the top, the rest uniform
+
 
 def test_the_finetune_freezes_its_actor_normaliser():
     cfg = resolve_train_cfg([], ["task=G1-Stones-Finetune"])

@@ -62,14 +62,16 @@ class TerrainManager:
         self._scratch = CourseTable(cfg, n, dev, compile_build=env.cfg.compile_resets and dev.type == "cuda")
         self.generator = torch.Generator(device=dev)
         self.generator.manual_seed(env.seed + 17)
-        self._level_cdf = None  # [max_level + 1] cumulative level probabilities of a weighted 'random' draw
-        if level_cfg.random_weights is not None and level_cfg.mode != "fixed":
-            # 'fixed' ignores them: the evaluation tools set it on a run's config, whatever that trained with
-            if level_cfg.mode != "random":
-                raise ValueError(f"env.levels.random_weights weights the 'random' mode's draw, but env.levels.mode is "
-                                 f"'{level_cfg.mode}': set env.levels.mode=random or drop the weights")
+        # [max_level + 1] cumulative level probabilities of a weighted 'random' draw. 'fixed' ignores the
+        # weights: the evaluation tools set it on a run's config, whatever that trained with
+        self._level_cdf = None
+        weights = level_cfg.random_weights
+        if weights is not None and level_cfg.mode == "curriculum":
+            raise ValueError("env.levels.random_weights weights the 'random' mode's draw, but env.levels.mode is "
+                             "'curriculum': set env.levels.mode=random or drop the weights")
+        if weights is not None and level_cfg.mode == "random":
             try:
-                self._level_cdf = level_cdf(level_cfg.random_weights, cfg.max_level, dev)
+                self._level_cdf = level_cdf(weights, cfg.max_level, dev)
             except ValueError as e:
                 raise ValueError(f"env.levels.random_weights: {e}") from None
 
