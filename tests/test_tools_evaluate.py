@@ -7,10 +7,20 @@ import pytest
 import torch
 
 from robot_rl.cli import main as cli_main
+from robot_rl.config import ConfigError
 from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
 from robot_rl.envs.tasks import task_cfg_factory
 from robot_rl.terrains import CourseTable, TerrainConfig, TerrainType
-from robot_rl.tools.evaluate import EvalCase, default_cases, evaluate, plot_tracking, run_first_episodes
+from robot_rl.tools.evaluate import (
+    CaseResult,
+    EvalCase,
+    default_cases,
+    evaluate,
+    plot_tracking,
+    pool_results,
+    run_first_episodes,
+    wilson_interval,
+)
 from robot_rl.tools.loading import evaluation_env_cfg, load_policy
 from robot_rl.tools.reference_view import reference_signals
 from robot_rl.training.train import resolve_train_cfg, train
@@ -90,6 +100,68 @@ def test_each_world_counts_its_first_episode_once(run_dir, tmp_path):
         assert r.success_rate == 1.0 and r.outcomes == {"course_completed": 3} and r.steps <= 25
     data = json.loads((tmp_path / "results.json").read_text())
     assert data["success_rate"] == {"a": {"Flat (mid)": 1.0}, "b": {"Flat (mid)": 1.0}}
+
+
+def test_wilson_interval_closed_forms():
+    z2 = 1.96 ** 2
+    # no successes / all successes: one end at the bound, the other at z^2 / (n + z^2) from it
+    assert wilson_interval(0, 10) == pytest.approx((0.0, z2 / (10 + z2)))
+    assert wilson_interval(10, 10) == pytest.approx((10 / (10 + z2), 1.0))
+    # half: symmetric about 1/2, the textbook 0.2366-0.7634 for 5 of 10
+    lo, hi = wilson_interval(5, 10)
+    assert lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634, abs=1e-4)
+    # Table I's scale: 4092 of 4096 lies within ~0.001 below the rate, and more worlds narrow it
+    lo, hi = wilson_interval(4092, 4096)
+    assert lo < 4092 / 4096 < hi and 0.997 < lo and hi < 1.0
+    lo3, hi3 = wilson_interval(3 * 4092, 3 * 4096)
+    assert hi3 - lo3 < hi - lo
+    with pytest.raises(ValueError):
+        wilson_interval(5, 4)
+
+
+def _case(label, row, seed, successes, n=4, outcomes=None):
+    return CaseResult(label=label, row=row, num_envs=n, successes=successes, success_rate=successes / n,
+                      outcomes=outcomes or {"course_completed": successes, "stalled": n - successes},
+                      mean_episode_s=1.0, mean_distance_m=1.0, steps=10, wall_s=0.1, seed=seed)
+
+
+def test_pool_results_sums_the_worlds_of_each_cell_over_seeds():
+    results = [_case("a", "Flat (mid)", 0, 4), _case("a", "Flat (mid)", 1, 2), _case("b", "Flat (mid)", 0, 1)]
+    a, b = pool_results(results)
+    assert (a.label, a.num_envs, a.successes, a.success_rate) == ("a", 8, 6, 0.75)
+    assert a.seeds == [0, 1] and a.seed_rates == [1.0, 0.5]
+    assert a.outcomes == {"course_completed": 6, "stalled": 2}
+    assert a.ci95 == pytest.approx(wilson_interval(6, 8))
+    assert (b.num_envs, b.seeds) == (4, [0])
+
+
+def test_several_seeds_pool_their_worlds_per_cell(run_dir, tmp_path):
+    """Every world completes at its first step (success line behind the spawn), on each seed's courses."""
+    case = EvalCase("height", "high", 1.0)
+    res = evaluate([("a", run_dir)], [case], tmp_path, num_envs=2, device="cpu", seed=[3, 5], plots=False,
+                   overrides=["env.terrain.num_stones=1", "env.terrain.goal_distance=-1.0"])
+    assert [r.seed for r in res["results"]] == [3, 5]
+    (cell,) = res["pooled"]
+    assert (cell.num_envs, cell.successes, cell.seeds) == (4, 4, [3, 5])
+    data = json.loads((tmp_path / "results.json").read_text())
+    assert data["settings"]["seeds"] == [3, 5] and [d["seed"] for d in data["details"]] == [3, 5]
+    assert data["pooled"][0]["num_envs"] == 4 and data["ci95"]["a"]["Height-varying (high)"][1] == 1.0
+    md = (tmp_path / "table.md").read_text()
+    assert "| Height-varying (high) | 1.000 [0.510, 1.000] |" in md  # 4 of 4: Wilson's 4 / (4 + z^2)
+    assert "2 seeds of courses pooled: 3, 5" in md and "| Height-varying (high) | 1.000 / 1.000 |" in md
+    with pytest.raises(ConfigError):
+        evaluate([("a", run_dir)], [case], tmp_path, num_envs=2, device="cpu", seed=[1, 1])
+
+
+def test_seeds_draw_other_courses(run_dir):
+    loaded = load_policy(run_dir, "cpu")
+    footholds = []
+    for seed in (0, 1):
+        env = ManagerBasedRLEnv(evaluation_env_cfg(loaded.run_cfg.env, 2, TerrainType.HEIGHT_STONES, 1.0,
+                                                   seed=seed), device="cpu")
+        footholds.append(env.terrain.table.footholds_w.clone())
+        env.close()
+    assert not torch.allclose(footholds[0], footholds[1])
 
 
 class _StubReference:

@@ -98,3 +98,13 @@ def test_a_checkpoint_newer_than_the_record_beside_it_is_flagged(tmp_path, capsy
     main([f"proposed={proposed}", f"no_momentum={ablation}"])
     line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("- **fixed u_des = 0**"))
     assert "warning: the pipeline record beside it ends the finetune stage at 622 iterations" in line
+
+
+def test_a_several_seed_evaluation_counts_its_pooled_worlds(tmp_path):
+    """Two seeds of 64 worlds: the column is over 128 worlds per case, not one seed's 64."""
+    path = _results(tmp_path / "s.json", "proposed", RATES, _pipeline(1000, 3000))
+    data = json.loads(path.read_text())
+    data["details"] = [dict(d, seed=s) for d in data["details"] for s in (0, 1)]
+    data["pooled"] = [{"label": "proposed", "row": r, "num_envs": 128} for r in RATES]
+    path.write_text(json.dumps(data))
+    assert set(read_column("proposed", str(path)).num_envs.values()) == {128}

@@ -10,11 +10,17 @@ counted). A world succeeds when that first ending is the ``course_completed`` ti
 midsoles past the success line). No pushes, no observation noise, a constant forward command.
 A world still walking at the time limit counts as a failure ('time_limit').
 
+Several ``--seed`` values draw that many sets of courses: each cell then pools the worlds of every
+seed (``num_envs`` x seeds), and the per-seed rates are kept beside the pooled one. Every cell
+carries its 95 % Wilson score interval: at 4096 worlds a cell near 0.99 is known to about +-0.003,
+so a difference of a few worlds between two checkpoints is not a finding.
+
 Outputs in ``--out``: ``table.md`` / ``table.csv`` (rows: Flat (mid), Flat (high), Height-varying
-(mid), Height-varying (high), Stairs up/down (mid/high); columns: the labels), ``results.json``
-(rates plus per-case termination counts, episode times, distances and the settings), and
-``tracking_<label>_<case>.png`` plots of CoM x and swing-foot x, desired vs actual, for one world,
-when the task has a planner.
+(mid), Height-varying (high), Stairs up/down (mid/high); columns: the labels; the markdown with each
+rate's interval and, for several seeds, a per-seed table), ``results.json`` (pooled rates and
+intervals, per-seed case results with termination counts, episode times, distances, and the
+settings), and ``tracking_<label>_<case>.png`` plots of CoM x and swing-foot x, desired vs actual,
+for one world of the first seed, when the task has a planner.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ import csv
 import gc
 import json
 import logging
+import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -109,8 +116,67 @@ class CaseResult:
     """Control steps simulated."""
     wall_s: float
     """Wall-clock time of the case [s]."""
+    seed: int = 0
+    """Env seed that drew the courses."""
     trace: dict[str, list[float]] = field(default_factory=dict, repr=False)
     """Time series of the tracked world (empty without a planner)."""
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a binomial success rate (95 % for ``z = 1.96``).
+
+    Chosen over the normal approximation p +- z sqrt(p (1 - p) / n) because most cells here sit at or
+    near 1, where that one collapses to zero width (at n of n successes) or leaves [0, 1]."""
+    if n <= 0 or not 0 <= successes <= n:
+        raise ValueError(f"need 0 <= successes <= n and n > 0, got {successes} of {n}")
+    p = successes / n
+    z2 = z * z
+    denom = 1.0 + z2 / n
+    center = (p + z2 / (2 * n)) / denom
+    half = z * math.sqrt(p * (1.0 - p) / n + z2 / (4.0 * n * n)) / denom
+    return max(0.0, center - half), min(1.0, center + half)
+
+
+@dataclass
+class PooledResult:
+    """One table cell: a checkpoint on one case, the worlds of every seed together."""
+
+    label: str
+    """Checkpoint label (table column)."""
+    row: str
+    """Terrain case (table row)."""
+    num_envs: int
+    """Worlds evaluated over all seeds."""
+    successes: int
+    """Worlds whose first ending was the completed course, over all seeds."""
+    success_rate: float
+    """successes / num_envs."""
+    ci95: tuple[float, float]
+    """95 % Wilson score interval of the success rate."""
+    outcomes: dict[str, int]
+    """First-episode endings by cause, summed over the seeds."""
+    seeds: list[int]
+    """The seeds pooled, in order."""
+    seed_rates: list[float]
+    """Success rate of each seed, in the order of ``seeds``."""
+
+
+def pool_results(results: Sequence[CaseResult]) -> list[PooledResult]:
+    """Group case results by (label, row), in first-seen order, and pool each group's worlds."""
+    groups: dict[tuple[str, str], list[CaseResult]] = {}
+    for r in results:
+        groups.setdefault((r.label, r.row), []).append(r)
+    pooled = []
+    for (label, row), rs in groups.items():
+        n, k = sum(r.num_envs for r in rs), sum(r.successes for r in rs)
+        outcomes: dict[str, int] = {}
+        for r in rs:
+            for cause, count in r.outcomes.items():
+                outcomes[cause] = outcomes.get(cause, 0) + count
+        pooled.append(PooledResult(label=label, row=row, num_envs=n, successes=k, success_rate=k / n,
+                                   ci95=wilson_interval(k, n), outcomes=dict(sorted(outcomes.items())),
+                                   seeds=[r.seed for r in rs], seed_rates=[r.success_rate for r in rs]))
+    return pooled
 
 
 def run_first_episodes(env: ManagerBasedRLEnv, policy: torch.nn.Module, track_env: int | None = 0,
@@ -224,9 +290,9 @@ def evaluate_case(loaded: LoadedPolicy, case: EvalCase, num_envs: int, device: s
         label=loaded.label, row=case.row, num_envs=num_envs, successes=int(succ.sum()),
         success_rate=float(succ.float().mean()), outcomes=dict(sorted(outcomes.items())),
         mean_episode_s=float(out["episode_s"].mean()), mean_distance_m=float(out["distance_m"].mean()),
-        steps=out["steps"], wall_s=time.time() - t0, trace=out["trace"])
-    log.info("%s | %s: success %.3f (%d/%d), endings %s, %.1f s", loaded.label, case.row, result.success_rate,
-             result.successes, num_envs, result.outcomes, result.wall_s)
+        steps=out["steps"], wall_s=time.time() - t0, seed=seed, trace=out["trace"])
+    log.info("%s | %s, seed %d: success %.3f (%d/%d), endings %s, %.1f s", loaded.label, case.row, seed,
+             result.success_rate, result.successes, num_envs, result.outcomes, result.wall_s)
     del env
     gc.collect()
     if str(device).startswith("cuda"):
@@ -235,26 +301,41 @@ def evaluate_case(loaded: LoadedPolicy, case: EvalCase, num_envs: int, device: s
 
 
 # -- tables and plots ------------------------------------------------------------------------------
-def table_rows(results: list[CaseResult], rows: list[str], labels: list[str]) -> list[list[str]]:
-    by = {(r.row, r.label): r for r in results}
-    out = []
-    for row in rows:
-        out.append([row] + [f"{by[(row, lab)].success_rate:.3f}" if (row, lab) in by else "-" for lab in labels])
-    return out
+def table_rows(pooled: list[PooledResult], rows: list[str], labels: list[str],
+               cell: Callable[[PooledResult], str] = lambda c: f"{c.success_rate:.3f}") -> list[list[str]]:
+    """One list per row: the row name, then ``cell`` of each label's result ('-' where none)."""
+    by = {(c.row, c.label): c for c in pooled}
+    return [[row] + [cell(by[(row, lab)]) if (row, lab) in by else "-" for lab in labels] for row in rows]
+
+
+def _markdown(header: list[str], body: list[list[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join(["---"] + ["---:"] * (len(header) - 1)) + " |"]
+    return lines + ["| " + " | ".join(r) + " |" for r in body]
 
 
 def write_tables(results: list[CaseResult], rows: list[str], labels: list[str], out_dir: Path,
                  settings: dict) -> dict[str, Path]:
-    """``table.md``, ``table.csv`` and ``results.json`` in ``out_dir``; returns their paths."""
+    """``table.md``, ``table.csv`` and ``results.json`` in ``out_dir``; returns their paths.
+
+    The tables show the pooled rates (all seeds' worlds of a cell together); the markdown adds each
+    cell's 95 % interval and, for several seeds, a table of the per-seed rates."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    body = table_rows(results, rows, labels)
+    pooled = pool_results(results)
+    body = table_rows(pooled, rows, labels)
     header = ["Terrain"] + labels
-    md = ["| " + " | ".join(header) + " |", "| " + " | ".join(["---"] + ["---:"] * len(labels)) + " |"]
-    md += ["| " + " | ".join(r) + " |" for r in body]
-    n = sorted({r.num_envs for r in results})
+    md = _markdown(header, table_rows(pooled, rows, labels, lambda c: f"{c.success_rate:.3f} "
+                                      f"[{c.ci95[0]:.3f}, {c.ci95[1]:.3f}]"))
+    n = sorted({c.num_envs for c in pooled})
+    seeds = sorted({r.seed for r in results})
+    pooled_from = f" ({len(seeds)} seeds of courses pooled: {', '.join(map(str, seeds))})" if len(seeds) > 1 else ""
     md.append("")
-    md.append(f"Success rate over {'/'.join(map(str, n))} envs per cell, each run until its first termination; "
-              f"no pushes, no observation noise, fixed difficulty.")
+    md.append(f"Success rate over {'/'.join(map(str, n))} envs per cell{pooled_from}, each run until its first "
+              f"termination; no pushes, no observation noise, fixed difficulty. In brackets: the 95 % Wilson "
+              f"score interval.")
+    if len(seeds) > 1:
+        md += ["", "Per seed (in the order " + ", ".join(map(str, seeds)) + "):", ""]
+        md += _markdown(header, table_rows(pooled, rows, labels,
+                                           lambda c: " / ".join(f"{r:.3f}" for r in c.seed_rates)))
     paths = {"md": out_dir / "table.md", "csv": out_dir / "table.csv", "json": out_dir / "results.json"}
     paths["md"].write_text("\n".join(md) + "\n")
     with open(paths["csv"], "w", newline="") as f:
@@ -264,7 +345,9 @@ def write_tables(results: list[CaseResult], rows: list[str], labels: list[str], 
     payload = {
         "rows": rows,
         "columns": labels,
-        "success_rate": {lab: {r.row: r.success_rate for r in results if r.label == lab} for lab in labels},
+        "success_rate": {lab: {c.row: c.success_rate for c in pooled if c.label == lab} for lab in labels},
+        "ci95": {lab: {c.row: list(c.ci95) for c in pooled if c.label == lab} for lab in labels},
+        "pooled": [asdict(c) for c in pooled],
         "details": [{k: v for k, v in asdict(r).items() if k != "trace"} for r in results],
         "settings": settings,
     }
@@ -300,10 +383,16 @@ def plot_tracking(trace: dict[str, list[float]], title: str, path: Path) -> Path
 
 def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[EvalCase], out_dir: str | Path,
              num_envs: int | None = None, device: str = "auto", lin_vel_x: float = 0.6, max_time_s: float = 60.0,
-             randomization: bool = True, seed: int = 0, plots: bool = True,
+             randomization: bool = True, seed: int | Sequence[int] = 0, plots: bool = True,
              overrides: Sequence[str] = ()) -> dict:
     """Evaluate labelled checkpoints on every case; writes the tables and plots, returns their paths
-    and the results (``{"paths": ..., "results": [CaseResult], "plots": [...]}``)."""
+    and the results (``{"paths": ..., "results": [CaseResult], "pooled": [PooledResult], "plots": [...]}``).
+
+    ``seed``: one env seed, or several: each case then runs once per seed (other courses, the same
+    for every checkpoint) and the table pools their worlds."""
+    seeds = [seed] if isinstance(seed, int) else [int(s) for s in seed]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ConfigError(f"give one or more distinct seeds, got {list(seeds)}")
     dev = resolve_device(device)
     num_envs = num_envs or default_num_envs(dev)
     out_dir = Path(out_dir)
@@ -321,22 +410,23 @@ def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[Eval
             log.warning("%s: %s", label, behind)
             provenance_of[label]["record_behind"] = behind
         for case in cases:
-            res = evaluate_case(loaded, case, num_envs, dev, lin_vel_x=lin_vel_x, max_time_s=max_time_s,
-                                randomization=randomization, seed=seed)
-            results.append(res)
-            if plots:
-                p = plot_tracking(res.trace, f"{label}: {case.row}, world 0",
-                                  out_dir / f"tracking_{label}_{case.slug}.png")
-                if p is not None:
-                    plots_written.append(str(p))
+            for s in seeds:
+                res = evaluate_case(loaded, case, num_envs, dev, lin_vel_x=lin_vel_x, max_time_s=max_time_s,
+                                    randomization=randomization, seed=s)
+                results.append(res)
+                if plots and s == seeds[0]:
+                    p = plot_tracking(res.trace, f"{label}: {case.row}, world 0",
+                                      out_dir / f"tracking_{label}_{case.slug}.png")
+                    if p is not None:
+                        plots_written.append(str(p))
         del loaded
     settings = {"num_envs": num_envs, "device": dev, "lin_vel_x": lin_vel_x, "max_time_s": max_time_s,
-                "randomization": randomization, "seed": seed, "overrides": list(overrides),
+                "randomization": randomization, "seed": seeds[0], "seeds": seeds, "overrides": list(overrides),
                 "cases": [asdict(c) for c in cases], "checkpoints": {lab: str(p) for lab, p in checkpoints},
                 "plots": plots_written, "evaluated_on": provenance(dev),
                 "provenance": provenance_of}  # what trained each column: stages, sessions, cards, commits
     paths = write_tables(results, [c.row for c in cases], labels, out_dir, settings)
-    return {"paths": paths, "results": results, "plots": plots_written}
+    return {"paths": paths, "results": results, "pooled": pool_results(results), "plots": plots_written}
 
 
 # -- command line ----------------------------------------------------------------------------------
@@ -364,7 +454,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vx", type=float, default=0.6, help="forward command [m/s]")
     p.add_argument("--max-time-s", type=float, default=60.0, help="time limit of an episode [s] (a failure)")
     p.add_argument("--no-randomization", action="store_true", help="drop the startup randomisation events too")
-    p.add_argument("--seed", type=int, default=0, help="env seed (same courses for every checkpoint)")
+    p.add_argument("--seed", type=int, nargs="+", default=[0],
+                   help="env seed(s): the same courses for every checkpoint; several seeds pool their worlds")
     p.add_argument("--out", default=None, help="output folder (default logs/eval/<date-time>)")
     p.add_argument("--no-plots", action="store_true", help="skip the tracking plots")
     p.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE",

@@ -90,7 +90,9 @@ def read_column(name: str, spec: str) -> Column:
     if missing:
         raise ConfigError(f"{p} ({label}) lacks Table I rows {missing}: evaluate with --terrains flat height "
                           "--difficulties mid=0.5 high=1.0")
-    envs = {d["row"]: int(d["num_envs"]) for d in data.get("details", []) if d.get("label") == label}
+    # worlds per cell: the pooled cells of a several-seed evaluation, else the one-seed case results
+    cells = data.get("pooled") or data.get("details", [])
+    envs = {d["row"]: int(d["num_envs"]) for d in cells if d.get("label") == label}
     settings = data.get("settings", {})
     col = Column(name=name, rates=rates, num_envs=envs, source=f"{p}:{label}")
     prov = (settings.get("provenance") or {}).get(label) or {}
