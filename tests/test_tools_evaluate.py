@@ -138,17 +138,17 @@ def test_pool_results_sums_the_worlds_of_each_cell_over_seeds():
 def test_several_seeds_pool_their_worlds_per_cell(run_dir, tmp_path):
     """Every world completes at its first step (success line behind the spawn), on each seed's courses."""
     case = EvalCase("height", "high", 1.0)
-    res = evaluate([("a", run_dir)], [case], tmp_path, num_envs=2, device="cpu", seed=[3, 5], plots=False,
+    res = evaluate([("a", run_dir)], [case], tmp_path, num_envs=2, device="cpu", seed=[5, 3], plots=False,
                    overrides=["env.terrain.num_stones=1", "env.terrain.goal_distance=-1.0"])
-    assert [r.seed for r in res["results"]] == [3, 5]
+    assert [r.seed for r in res["results"]] == [5, 3]  # in the order given
     (cell,) = res["pooled"]
-    assert (cell.num_envs, cell.successes, cell.seeds) == (4, 4, [3, 5])
+    assert (cell.num_envs, cell.successes, cell.seeds) == (4, 4, [5, 3])
     data = json.loads((tmp_path / "results.json").read_text())
-    assert data["settings"]["seeds"] == [3, 5] and [d["seed"] for d in data["details"]] == [3, 5]
+    assert data["settings"]["seeds"] == [5, 3] and [d["seed"] for d in data["details"]] == [5, 3]
     assert data["pooled"][0]["num_envs"] == 4 and data["ci95"]["a"]["Height-varying (high)"][1] == 1.0
     md = (tmp_path / "table.md").read_text()
     assert "| Height-varying (high) | 1.000 [0.510, 1.000] |" in md  # 4 of 4: Wilson's 4 / (4 + z^2)
-    assert "2 seeds of courses pooled: 3, 5" in md and "| Height-varying (high) | 1.000 / 1.000 |" in md
+    assert "2 seeds of courses pooled: 5, 3" in md and "in the order 5, 3" in md and "| Height-varying (high) | 1.000 / 1.000 |" in md
     with pytest.raises(ConfigError):
         evaluate([("a", run_dir)], [case], tmp_path, num_envs=2, device="cpu", seed=[1, 1])
 

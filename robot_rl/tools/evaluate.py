@@ -326,7 +326,7 @@ def write_tables(results: list[CaseResult], rows: list[str], labels: list[str], 
     md = _markdown(header, table_rows(pooled, rows, labels, lambda c: f"{c.success_rate:.3f} "
                                       f"[{c.ci95[0]:.3f}, {c.ci95[1]:.3f}]"))
     n = sorted({c.num_envs for c in pooled})
-    seeds = sorted({r.seed for r in results})
+    seeds = list(dict.fromkeys(r.seed for r in results))  # evaluation order, as in each cell's seed_rates
     pooled_from = f" ({len(seeds)} seeds of courses pooled: {', '.join(map(str, seeds))})" if len(seeds) > 1 else ""
     md.append("")
     md.append(f"Success rate over {'/'.join(map(str, n))} envs per cell{pooled_from}, each run until its first "
