@@ -313,14 +313,14 @@ def _markdown(header: list[str], body: list[list[str]]) -> list[str]:
     return lines + ["| " + " | ".join(r) + " |" for r in body]
 
 
-def write_tables(results: list[CaseResult], rows: list[str], labels: list[str], out_dir: Path,
-                 settings: dict) -> dict[str, Path]:
+def write_tables(results: list[CaseResult], pooled: list[PooledResult], rows: list[str], labels: list[str],
+                 out_dir: Path, settings: dict) -> dict[str, Path]:
     """``table.md``, ``table.csv`` and ``results.json`` in ``out_dir``; returns their paths.
 
-    The tables show the pooled rates (all seeds' worlds of a cell together); the markdown adds each
-    cell's 95 % interval and, for several seeds, a table of the per-seed rates."""
+    ``pooled`` is ``pool_results(results)``. The tables show the pooled rates (all seeds' worlds of
+    a cell together); the markdown adds each cell's 95 % interval and, for several seeds, a table of
+    the per-seed rates."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    pooled = pool_results(results)
     body = table_rows(pooled, rows, labels)
     header = ["Terrain"] + labels
     md = _markdown(header, table_rows(pooled, rows, labels, lambda c: f"{c.success_rate:.3f} "
@@ -425,8 +425,9 @@ def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[Eval
                 "cases": [asdict(c) for c in cases], "checkpoints": {lab: str(p) for lab, p in checkpoints},
                 "plots": plots_written, "evaluated_on": provenance(dev),
                 "provenance": provenance_of}  # what trained each column: stages, sessions, cards, commits
-    paths = write_tables(results, [c.row for c in cases], labels, out_dir, settings)
-    return {"paths": paths, "results": results, "pooled": pool_results(results), "plots": plots_written}
+    pooled = pool_results(results)
+    paths = write_tables(results, pooled, [c.row for c in cases], labels, out_dir, settings)
+    return {"paths": paths, "results": results, "pooled": pooled, "plots": plots_written}
 
 
 # -- command line ----------------------------------------------------------------------------------
