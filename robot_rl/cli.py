@@ -10,6 +10,7 @@ Commands:
     export    actor/student with its normaliser as TorchScript + ONNX, checked, plus policy.json
     sim2sim   an exported policy in plain MuJoCo on a long mixed course with pushes
     table1    the paper's Table I from evaluate's results.json files, with the paper's figures and provenance
+    pool      one table from evaluate's results.json files of separate calls, worlds pooled per cell
 """
 
 from __future__ import annotations
@@ -131,7 +132,8 @@ def _tool(name: str):
 
 COMMANDS = {"train": cmd_train, "pipeline": cmd_pipeline, "list": cmd_list, "help": cmd_help,
             "evaluate": _tool("evaluate"), "play": _tool("play"), "export": _tool("export"),
-            "sim2sim": _tool("sim2sim"), "table1": _tool("table1")}
+            "sim2sim": _tool("sim2sim"), "table1": _tool("table1"),
+            "pool": _tool("pool")}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,125 @@
+"""``robot-rl pool``: one table from evaluations made in separate calls, their worlds pooled per cell.
+
+    robot-rl pool seed_42=eval_a/results.json:m1359 seed_42=eval_b/results.json:m1359 \
+        seed_1=eval_c/results.json seed_1=eval_d/results.json --spread --out docs/device/pooled
+
+Each ``LABEL=results.json[:COLUMN]`` takes one column of a ``robot-rl evaluate`` output (by default
+the file's only one) into the table column ``LABEL``. Sources given the same label pool their worlds
+cell by cell, which is what ``robot-rl evaluate --seed 0 1 2`` does within one call: the same
+checkpoint evaluated on other course seeds, say once at seed 0 with the rest of Table I and later at
+seeds 1 and 2. A (label, row, course seed) given twice is refused, since counting the same courses
+twice would narrow the interval without new evidence. ``--spread`` adds a column with the mean and
+range of the labels' pooled rates per row: with one label per training seed of a recipe, that is the
+spread a reader should expect from retraining it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import fields
+from pathlib import Path
+from typing import Sequence
+
+from robot_rl.config import ConfigError
+from robot_rl.tools.evaluate import CaseResult, PooledResult, pool_results, write_tables
+
+
+def read_case_results(spec: str, label: str) -> tuple[list[CaseResult], dict]:
+    """One column of a results.json (``path`` or ``path:column``) as case results labelled ``label``,
+    each with the course seed it ran on; also a record of where they came from."""
+    path, _, column = spec.partition(":") if not Path(spec).is_file() else (spec, "", "")
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{label}={spec}: no such results.json (robot-rl evaluate --out <dir> writes one)")
+    data = json.loads(p.read_text())
+    columns = data.get("columns") or []
+    if not columns or "details" not in data:
+        raise ConfigError(f"{p}: no columns or case details; is it a robot-rl evaluate results.json?")
+    if not column:
+        if len(columns) > 1:
+            raise ConfigError(f"{p} has the columns {columns}: name one, {label}={path}:<column>")
+        column = columns[0]
+    if column not in columns:
+        raise ConfigError(f"{p}: no column '{column}'; it has {columns}")
+    settings = data.get("settings", {})
+    known = {f.name for f in fields(CaseResult)} - {"trace"}
+    results = []
+    for d in data["details"]:
+        if d.get("label") != column:
+            continue
+        entry = {k: v for k, v in d.items() if k in known}
+        # evaluations written before per-case seeds were recorded ran every case on settings.seed
+        entry["seed"] = int(d.get("seed", settings.get("seed", 0)))
+        entry["label"] = label
+        results.append(CaseResult(**entry))
+    prov = (settings.get("provenance") or {}).get(column) or {}
+    source = {"label": label, "results": str(p), "column": column,
+              "seeds": sorted({r.seed for r in results}), "checkpoint": prov.get("checkpoint"),
+              "iteration": prov.get("iteration"), "evaluated_on": settings.get("evaluated_on"),
+              "num_envs": settings.get("num_envs")}
+    return results, source
+
+
+def pool_sources(items: Sequence[tuple[str, str]]) -> tuple[list[CaseResult], list[dict]]:
+    """The case results of every ``(label, spec)``, ordered by label (first given), row (first seen)
+    and course seed, and one source record per item.
+
+    Raises ``ConfigError`` when a (label, row, course seed) occurs twice."""
+    results, sources, seen = [], [], set()
+    for label, spec in items:
+        rs, source = read_case_results(spec, label)
+        if not rs:
+            raise ConfigError(f"{label}={spec}: the column has no case results")
+        for r in rs:
+            key = (r.label, r.row, r.seed)
+            if key in seen:
+                raise ConfigError(f"{label}: '{r.row}' at course seed {r.seed} is given twice ({spec} again); "
+                                  "pool only evaluations on different course seeds (robot-rl evaluate --seed)")
+            seen.add(key)
+        results += rs
+        sources.append(source)
+    labels = list(dict.fromkeys(label for label, _ in items))
+    rows = list(dict.fromkeys(r.row for r in results))
+    results.sort(key=lambda r: (labels.index(r.label), rows.index(r.row), r.seed))
+    return results, sources
+
+
+def spread_rows(pooled: list[PooledResult], rows: list[str], labels: list[str]) -> list[str]:
+    """Markdown lines: per row, the mean and range of the labels' pooled rates (rows every label has)."""
+    lines = ["| Terrain | mean of the columns | min | max |", "| --- | ---: | ---: | ---: |"]
+    by = {(c.row, c.label): c.success_rate for c in pooled}
+    for row in rows:
+        rates = [by[(row, lab)] for lab in labels if (row, lab) in by]
+        if len(rates) == len(labels):
+            lines.append(f"| {row} | {sum(rates) / len(rates):.3f} | {min(rates):.3f} | {max(rates):.3f} |")
+    return lines
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="robot-rl pool", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("sources", nargs="+", metavar="LABEL=RESULTS_JSON[:COLUMN]",
+                   help="a column of a robot-rl evaluate results.json; the same LABEL pools its sources")
+    p.add_argument("--spread", action="store_true",
+                   help="add the mean, min and max of the labels' pooled rates per row (e.g. training seeds)")
+    p.add_argument("--out", required=True, help="folder for table.md, table.csv and results.json")
+    a = p.parse_args(argv)
+    items = []
+    for item in a.sources:
+        label, sep, spec = item.partition("=")
+        if not sep or not label or not spec:
+            p.error(f"'{item}': give LABEL=RESULTS_JSON[:COLUMN]")
+        items.append((label, spec))
+    results, sources = pool_sources(items)
+    labels = list(dict.fromkeys(label for label, _ in items))
+    rows = list(dict.fromkeys(r.row for r in results))
+    pooled = pool_results(results)
+    out = Path(a.out)
+    paths = write_tables(results, pooled, rows, labels, out, {"pooled_from": sources})
+    md = paths["md"].read_text()
+    if a.spread and len(labels) > 1:
+        md += "\nAcross the columns (each column's pooled rate):\n\n" + "\n".join(spread_rows(pooled, rows, labels)) + "\n"
+        paths["md"].write_text(md)
+    print(md, end="")
+    return 0
