@@ -16,32 +16,21 @@ spread a reader should expect from retraining it.
 from __future__ import annotations
 
 import argparse
-import json
 from dataclasses import fields
 from pathlib import Path
 from typing import Sequence
 
 from robot_rl.config import ConfigError
 from robot_rl.tools.evaluate import CaseResult, PooledResult, pool_results, write_tables
+from robot_rl.tools.results_file import read_results_column
 
 
 def read_case_results(spec: str, label: str) -> tuple[list[CaseResult], dict]:
     """One column of a results.json (``path`` or ``path:column``) as case results labelled ``label``,
     each with the course seed it ran on; also a record of where they came from."""
-    path, _, column = spec.partition(":") if not Path(spec).is_file() else (spec, "", "")
-    p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"{label}={spec}: no such results.json (robot-rl evaluate --out <dir> writes one)")
-    data = json.loads(p.read_text())
-    columns = data.get("columns") or []
-    if not columns or "details" not in data:
-        raise ConfigError(f"{p}: no columns or case details; is it a robot-rl evaluate results.json?")
-    if not column:
-        if len(columns) > 1:
-            raise ConfigError(f"{p} has the columns {columns}: name one, {label}={path}:<column>")
-        column = columns[0]
-    if column not in columns:
-        raise ConfigError(f"{p}: no column '{column}'; it has {columns}")
+    p, data, column = read_results_column(spec, label, first_by_default=False)
+    if "details" not in data:
+        raise ConfigError(f"{p}: no case details; is it a robot-rl evaluate results.json?")
     settings = data.get("settings", {})
     known = {f.name for f in fields(CaseResult)} - {"trace"}
     results = []

@@ -16,12 +16,12 @@ issue's "where a column got less training, say how much".
 from __future__ import annotations
 
 import argparse
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
 from robot_rl.config import ConfigError
+from robot_rl.tools.results_file import read_results_column
 from robot_rl.utils.files import atomic_write_text
 
 COLUMNS = ("baseline", "no_momentum", "fixed_T", "proposed")
@@ -74,17 +74,7 @@ def read_column(name: str, spec: str) -> Column:
     """A column from ``results.json`` or ``results.json:label``."""
     if name not in COLUMNS:
         raise ConfigError(f"unknown column '{name}'; Table I's columns are {', '.join(COLUMNS)}")
-    path, _, label = spec.partition(":") if not Path(spec).is_file() else (spec, "", "")
-    p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"{name}={spec}: no such results.json (robot-rl evaluate --out <dir> writes one)")
-    data = json.loads(p.read_text())
-    labels = data.get("columns") or []
-    if not labels:
-        raise ConfigError(f"{p}: no columns; is it a robot-rl evaluate results.json?")
-    label = label or labels[0]
-    if label not in labels:
-        raise ConfigError(f"{p}: no column '{label}'; it has {labels}")
+    p, data, label = read_results_column(spec, name, first_by_default=True)
     rates = {row: float(v) for row, v in data["success_rate"][label].items() if row in ROWS}
     missing = [row for row in ROWS if row not in rates]
     if missing:
