@@ -21,14 +21,15 @@ def _case(label, row, successes, num_envs=100, seed=None, falls_cause="com_below
     return d
 
 
-def _results(path, details, settings_seed=0):
+def _results(path, details, settings_seed=0, iteration=9):
     labels = list(dict.fromkeys(d["label"] for d in details))
     path.write_text(json.dumps({
         "rows": list(dict.fromkeys(d["row"] for d in details)), "columns": labels,
         "success_rate": {lab: {d["row"]: d["success_rate"] for d in details if d["label"] == lab} for lab in labels},
         "details": details,
         "settings": {"seed": settings_seed, "evaluated_on": {"device": "Card X", "commit": "abc1234"},
-                     "provenance": {lab: {"checkpoint": f"{lab}/model_9.pt", "iteration": 9} for lab in labels}},
+                     "provenance": {lab: {"checkpoint": f"{lab}/model_{iteration}.pt", "iteration": iteration}
+                                    for lab in labels}},
     }))
     return path
 
@@ -66,6 +67,18 @@ def test_the_same_courses_twice_are_refused(tmp_path):
     # under different labels the same seed is fine: two checkpoints on the same courses
     results, _ = pool_sources([("A", str(a)), ("B", str(again))])
     assert [(r.label, r.seed) for r in results] == [("A", 0), ("B", 0)]
+
+
+def test_a_label_pooling_different_iterations_is_warned_about(tmp_path, caplog):
+    early = _results(tmp_path / "early.json", [_case("run", MID, 90, seed=0)], iteration=100)
+    late = _results(tmp_path / "late.json", [_case("run", MID, 99, seed=1)], iteration=900)
+    same = _results(tmp_path / "same.json", [_case("run", MID, 98, seed=2)], iteration=900)
+    with caplog.at_level("WARNING", logger="robot_rl.tools.pool"):
+        pool_sources([("A", str(late)), ("A", str(same))])
+    assert not caplog.records
+    with caplog.at_level("WARNING", logger="robot_rl.tools.pool"):
+        pool_sources([("A", str(early)), ("A", str(late))])
+    assert "different iterations [100, 900]" in caplog.text
 
 
 def test_bad_sources_say_what_to_give(tmp_path):

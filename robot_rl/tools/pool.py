@@ -16,6 +16,7 @@ spread a reader should expect from retraining it.
 from __future__ import annotations
 
 import argparse
+import logging
 from dataclasses import fields
 from pathlib import Path
 from typing import Sequence
@@ -23,6 +24,8 @@ from typing import Sequence
 from robot_rl.config import ConfigError
 from robot_rl.tools.evaluate import CaseResult, PooledResult, pool_results, write_tables
 from robot_rl.tools.results_file import read_results_column
+
+log = logging.getLogger(__name__)
 
 
 def read_case_results(spec: str, label: str) -> tuple[list[CaseResult], dict]:
@@ -69,6 +72,11 @@ def pool_sources(items: Sequence[tuple[str, str]]) -> tuple[list[CaseResult], li
         results += rs
         sources.append(source)
     labels = list(dict.fromkeys(label for label, _ in items))
+    for label in labels:  # one label should be one policy: say so when its sources disagree
+        iterations = {s["iteration"] for s in sources if s["label"] == label and s["iteration"] is not None}
+        if len(iterations) > 1:
+            log.warning("%s pools checkpoints of different iterations %s: is that one policy?", label,
+                        sorted(iterations))
     rows = list(dict.fromkeys(r.row for r in results))
     results.sort(key=lambda r: (labels.index(r.label), rows.index(r.row), r.seed))
     return results, sources
