@@ -314,12 +314,12 @@ def _markdown(header: list[str], body: list[list[str]]) -> list[str]:
 
 
 def write_tables(results: list[CaseResult], pooled: list[PooledResult], rows: list[str], labels: list[str],
-                 out_dir: Path, settings: dict) -> dict[str, Path]:
+                 out_dir: Path, settings: dict, extra_md: Sequence[str] = ()) -> dict[str, Path]:
     """``table.md``, ``table.csv`` and ``results.json`` in ``out_dir``; returns their paths.
 
     ``pooled`` is ``pool_results(results)``. The tables show the pooled rates (all seeds' worlds of
     a cell together); the markdown adds each cell's 95 % interval and, for several seeds, a table of
-    the per-seed rates."""
+    the per-seed rates, then the lines of ``extra_md`` (e.g. ``robot-rl pool --spread``)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     body = table_rows(pooled, rows, labels)
     header = ["Terrain"] + labels
@@ -336,6 +336,7 @@ def write_tables(results: list[CaseResult], pooled: list[PooledResult], rows: li
         md += ["", "Per seed (in the order " + ", ".join(map(str, seeds)) + "):", ""]
         md += _markdown(header, table_rows(pooled, rows, labels,
                                            lambda c: " / ".join(f"{r:.3f}" for r in c.seed_rates)))
+    md += list(extra_md)
     paths = {"md": out_dir / "table.md", "csv": out_dir / "table.csv", "json": out_dir / "results.json"}
     paths["md"].write_text("\n".join(md) + "\n")
     with open(paths["csv"], "w", newline="") as f:

@@ -112,11 +112,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     labels = list(dict.fromkeys(label for label, _ in items))
     rows = list(dict.fromkeys(r.row for r in results))
     pooled = pool_results(results)
-    out = Path(a.out)
-    paths = write_tables(results, pooled, rows, labels, out, {"pooled_from": sources})
-    md = paths["md"].read_text()
-    if a.spread and len(labels) > 1:
-        md += "\nAcross the columns (each column's pooled rate):\n\n" + "\n".join(spread_rows(pooled, rows, labels)) + "\n"
-        paths["md"].write_text(md)
-    print(md, end="")
+    spread = (["", "Across the columns (each column's pooled rate):", ""] + spread_rows(pooled, rows, labels)
+              if a.spread and len(labels) > 1 else [])
+    paths = write_tables(results, pooled, rows, labels, Path(a.out), {"pooled_from": sources}, extra_md=spread)
+    print(paths["md"].read_text(), end="")
     return 0
