@@ -258,3 +258,31 @@ def test_wilson_interval_closed_forms():
     lo, hi = sd.wilson_interval(5, 10)
     assert lo + hi == pytest.approx(1.0) and 0.2 < lo < 0.3  # symmetric about 1/2 (0.2366)
     assert sd.wilson_interval(0, 0) == (0.0, 1.0)
+
+
+def test_curve_windows_weighs_episode_means_by_episodes(tmp_path, capsys):
+    """Two windows of 5 iterations: in the first, four iterations with one failed episode each and
+    one with 16 episodes, 12 of them completed; the printed share is 12 / 20, not the mean of the
+    per-iteration shares (0.15). The action std is a plain mean."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    shares = [0.0, 0.0, 0.0, 0.0, 0.75, 1.0, 1.0, 0.5, 1.0, 1.0]
+    counts = [1, 1, 1, 1, 16, 10, 10, 2, 10, 8]
+    with SummaryWriter(log_dir=str(tmp_path)) as writer:
+        for step, (share, count) in enumerate(zip(shares, counts)):
+            writer.add_scalar("Episode_Termination/course_completed", share, step)
+            writer.add_scalar("Episode/count", count, step)
+            writer.add_scalar("Policy/mean_std", 0.5 - 0.01 * step, step)
+    windows = _script("curve_windows")
+    assert windows.main([str(tmp_path), "--window", "5", "--tags", "Episode_Termination/course_completed",
+                         "Policy/mean_std", "Episode/count"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "| iterations | Episode_Termination/course_completed | Policy/mean_std | Episode/count |"
+    # second window: (10 + 10 + 1 + 10 + 8) / 40 completed = 0.975; std mean of 0.45..0.41 = 0.43
+    assert lines[2:] == ["| 0-4 | 0.600 | 0.480 | 4.000 |", "| 5-9 | 0.975 | 0.430 | 8.000 |"]
+    assert windows.main([str(tmp_path), "--window", "5", "--rows", "5", "--tags", "Policy/mean_std"]) == 0
+    assert capsys.readouterr().out.splitlines()[2:] == ["| 5-9 | 0.430 |"]
+    with pytest.raises(SystemExit):
+        windows.main([str(tmp_path), "--tags", "No/such_tag"])
+    with pytest.raises(SystemExit):
+        windows.main([str(tmp_path / "missing")])

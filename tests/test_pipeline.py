@@ -3,6 +3,7 @@
 import json
 from pathlib import Path
 
+import pytest
 import torch
 
 from robot_rl.training.checkpoints import latest_checkpoint
@@ -282,6 +283,35 @@ def test_a_later_session_wins_where_two_logged_the_same_iteration(tmp_path):
     assert abs(recent_mean(tmp_path, "Episode_Termination/course_completed", 15) - (5 + 10 * 0.25) / 15) < 1e-6
     assert recent_mean(tmp_path, "Train/mean_reward", 5) is None
     assert recent_mean(tmp_path / "empty", "Episode_Termination/course_completed", 5) is None
+
+
+def test_course_completion_is_weighted_by_the_episodes_that_ended(tmp_path):
+    """After a resume every world starts together: a few iterations see one early failure each, then
+    one sees a crowd of finished courses. The gate's mean is the share over all those episodes
+    (closed form below), not the mean of per-iteration shares."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    from robot_rl.training.curves import load_scalars, recent_mean, window_mean
+
+    # iterations 0-8: one episode each, a failure; iteration 9: 91 episodes, 90 completed
+    shares = [0.0] * 9 + [90 / 91]
+    counts = [1] * 9 + [91]
+    with SummaryWriter(log_dir=str(tmp_path)) as writer:
+        for step, (share, count) in enumerate(zip(shares, counts)):
+            writer.add_scalar("Episode_Termination/course_completed", share, step)
+            writer.add_scalar("Episode/count", count, step)
+            writer.add_scalar("Policy/mean_std", 0.1 * step, step)
+    weighted = recent_mean(tmp_path, "Episode_Termination/course_completed", 10)
+    assert weighted == pytest.approx(90 / 100)  # 90 completed of 100 episodes
+    assert sum(shares) / 10 < 0.1  # the per-iteration mean the gate used to read
+    series = load_scalars(tmp_path)
+    assert window_mean(series, "Episode_Termination/course_completed", 0, 8) == 0.0
+    assert window_mean(series, "Episode_Termination/course_completed", 20, 30) is None
+    # not an episode mean: a plain mean over the iterations, whatever the counts
+    assert window_mean(series, "Policy/mean_std", 0, 9) == pytest.approx(0.45)
+    # a count missing for an iteration of the window: no weighting, rather than a wrong one
+    del series["Episode/count"][3]
+    assert window_mean(series, "Episode_Termination/course_completed", 0, 9) == pytest.approx(sum(shares) / 10)
 
 
 def test_a_budget_closes_a_stage_only_once_it_completes_courses(tmp_path):

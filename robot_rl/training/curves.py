@@ -11,6 +11,40 @@ from pathlib import Path
 
 COURSE_COMPLETED_TAG = "Episode_Termination/course_completed"
 """Share of the episodes ended in an iteration that ended by finishing their course (0..1)."""
+EPISODE_COUNT_TAG = "Episode/count"
+"""Number of episodes that ended in an iteration (logged with every episode mean)."""
+
+
+def is_episode_mean(tag: str) -> bool:
+    """Whether ``tag`` is a mean over the episodes that ended in an iteration (``Episode_*`` and
+    ``Episode/*`` series, the count itself excepted), so that windows of it weigh by episodes."""
+    return tag.startswith(("Episode_", "Episode/")) and tag != EPISODE_COUNT_TAG
+
+
+def window_mean(series: dict[str, list[tuple[int, float]]], tag: str, first: int, last: int) -> float | None:
+    """Mean of ``series[tag]`` over its logged iterations ``first..last`` (inclusive); None if none.
+
+    An episode mean (:func:`is_episode_mean`) is weighted by the episodes that ended in each
+    iteration (``Episode/count``), giving the mean over every episode of the window. Unweighted, an
+    iteration in which one episode ended counts as much as one in which 1600 did: after a resume
+    every world starts together, the first endings are the early failures, and the unweighted
+    course completion of the next few hundred iterations dips with no change in the policy (the
+    thirty-sixth session's fixed-T teacher, resumed at 3438: 0.73 unweighted over 3400-3499,
+    0.985 weighted).
+    Without a count for every iteration of the window (runs logged before it existed) the mean is
+    unweighted.
+    """
+    key = resolve_tag(series, tag)
+    points = [(i, v) for i, v in series.get(key, []) if first <= i <= last] if key is not None else []
+    if not points:
+        return None
+    if is_episode_mean(tag):
+        counts = dict(series.get(EPISODE_COUNT_TAG, []))
+        if all(i in counts for i, _ in points):
+            total = sum(counts[i] for i, _ in points)
+            if total > 0:
+                return sum(counts[i] * v for i, v in points) / total
+    return sum(v for _, v in points) / len(points)
 
 
 def resolve_tag(series: dict, tag: str) -> str | None:
@@ -89,7 +123,8 @@ def load_curve_csv(path: str | Path, label: str) -> dict[str, list[tuple[int, fl
 
 def recent_mean(run_dir: str | Path, tag: str, window: int) -> float | None:
     """Mean of ``tag`` (or its renamed partner, :func:`resolve_tag`) over the last ``window`` logged
-    iterations of the run; None when never logged."""
+    iterations of the run, an episode mean weighted by episodes (:func:`window_mean`); None when
+    never logged."""
     if window < 1:
         raise ValueError(f"window must be >= 1, got {window}")
     try:
@@ -100,5 +135,5 @@ def recent_mean(run_dir: str | Path, tag: str, window: int) -> float | None:
     values = series[key] if key is not None else None
     if not values:
         return None
-    last = [v for _, v in values[-window:]]
-    return sum(last) / len(last)
+    last = values[-window:]
+    return window_mean(series, tag, last[0][0], last[-1][0])

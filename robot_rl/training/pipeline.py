@@ -96,7 +96,8 @@ class PipelineCfg:
     """Course completion a stage must have reached before a budget may close it (CLI
     ``teacher.min_completion=0.8``): the mean share of episode endings that finished their course
     (``Episode_Termination/course_completed``) over the stage's last ``completion_window`` logged
-    iterations. Below it the budget only stops the stage: it stays open, the pipeline stops there
+    iterations, each iteration weighted by the episodes that ended in it (``curves.window_mean``:
+    right after a resume most iterations see one early failure each). Below it the budget only stops the stage: it stays open, the pipeline stops there
     and the next invocation trains it on. Why: a teacher closed too early is cloned as it is (the
     twelfth session closed an ablation's teacher by budget at 1805 iterations and 0.32 completion;
     its mean action stalled, and so did the student distilled from it, while the proposed teacher
