@@ -23,6 +23,8 @@ def test_two_ppo_iterations_write_config_and_checkpoints(tmp_path):
     assert (run / "config.yaml").is_file()
     saved = load_yaml(run / "config.yaml")
     assert saved["env"]["num_envs"] == 4 and saved["agent"]["max_iterations"] == 2
+    # one read-out of the episode statistics per iteration (Episode/count = episodes per iteration)
+    assert saved["env"]["episode_log_every"] == saved["agent"]["num_steps_per_env"] == 4
     ckpt = latest_checkpoint(run)
     assert ckpt is not None and ckpt.name == "model_1.pt"
     state = torch.load(ckpt, weights_only=False)

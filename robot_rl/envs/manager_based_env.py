@@ -103,8 +103,11 @@ class EnvCfg:
     docs/benchmarks.md), off on the CPU, where nothing is captured and redrawing every world's
     course each step costs more."""
 
-    episode_log_every: int = 24
-    """With masked resets: steps between two read-outs of the episode statistics (rsl-rl's rollout length)."""
+    episode_log_every: int | None = None
+    """With masked resets: steps between two read-outs of the episode statistics. None: the
+    training runner's rollout length (``agent.num_steps_per_env``, set by ``train``; 24 for an env
+    built alone), so each logged iteration holds one read-out and ``Episode/count`` is the number of
+    episodes that ended in it (rsl-rl averages several read-outs of an iteration unweighted)."""
 
     compile_resets: bool = False
     """With masked resets on CUDA: ``torch.compile`` the course arithmetic of the reset graph (97 of
@@ -271,7 +274,7 @@ class ManagerBasedRLEnv:
         self._run("observations", self._observe)
         extras = {"time_outs": self._time_out_buf, "log": {}}
         self._steps_since_log += 1
-        if self._steps_since_log >= self.cfg.episode_log_every:
+        if self._steps_since_log >= (self.cfg.episode_log_every or 24):
             self._steps_since_log = 0
             extras["log"].update(self._episode_stats.emit())
             extras["log"].update(self.terrain.log())

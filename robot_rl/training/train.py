@@ -209,6 +209,8 @@ def train(cfg: TrainCfg, on_run_dir=None) -> Path | None:
         torch.cuda.set_device(ranks.local_rank)
     torch.manual_seed(cfg.seed)
     cfg.env.seed = cfg.seed
+    if cfg.env.episode_log_every is None:  # one read-out of the episode statistics per iteration
+        cfg.env.episode_log_every = cfg.agent.num_steps_per_env
     run_dir = make_run_dir(cfg) if ranks.is_main else None
     if run_dir is not None:
         if on_run_dir is not None:
