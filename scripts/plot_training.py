@@ -6,7 +6,10 @@
 A tag that names a series exactly selects that series alone (a tag rsl-rl-lib 6.x renamed, such as
 ``Train/mean_reward`` -> ``Training/mean_reward``, also selects it under the other name, so one tag
 list serves runs of either version); otherwise it selects every series it is a substring of. With
-none given a default set is plotted. ``--csv-all`` writes every scalar to the CSV.
+none given a default set is plotted. ``--csv-all`` writes every scalar to the CSV. ``--smooth N``
+draws each series as its mean over N logged iterations, episode means weighted by episodes, so the
+dip after a resume (every world starting at once; few, early endings per iteration) does not show
+as a fall of the policy.
 ``--label`` names the run and ``--also LABEL=RUN_DIR`` (repeatable) draws other runs' series of the
 same tags into the same panels, e.g. an ablation's teacher against the proposed one; the CSV then
 has one row per iteration and a ``<label>:<tag>`` column per run and series. ``--also LABEL=FILE.csv``
@@ -21,7 +24,7 @@ import csv
 import sys
 from pathlib import Path
 
-from robot_rl.training.curves import load_curve_csv, load_scalars, resolve_tag
+from robot_rl.training.curves import load_curve_csv, load_scalars, resolve_tag, rolling_mean
 
 DEFAULT_TAGS = ("Train/mean_reward", "Train/mean_episode_length", "Episode_Reward/clf", "Episode/distance_m",
                 "Episode/success_rate", "Reference/V")
@@ -34,9 +37,14 @@ def main(argv=None) -> int:
     p.add_argument("--tags", nargs="*", default=list(DEFAULT_TAGS))
     p.add_argument("--title", default="")
     p.add_argument("--csv-all", action="store_true", help="every scalar in the CSV, not only the plotted ones")
+    p.add_argument("--smooth", type=int, default=1, metavar="N",
+                   help="draw each series as its mean over N logged iterations, episode means weighted by "
+                        "the episodes that ended in each (robot_rl.training.curves.rolling_mean); the CSV stays raw")
     p.add_argument("--label", default="", help="the run's name in the legend (with --also)")
     p.add_argument("--also", nargs="*", default=[], metavar="LABEL=RUN_DIR", help="other runs drawn in the same panels (RUN_DIR or a CSV this script wrote)")
     args = p.parse_args(argv)
+    if args.smooth < 1:
+        p.error(f"--smooth must be >= 1, got {args.smooth}")
     others = []
     for item in args.also:
         label, eq, run_dir = item.rpartition("=")  # the last "=": a label may hold one ("fixed T = 0.4")
@@ -87,11 +95,12 @@ def main(argv=None) -> int:
     for ax, tag in zip(axes.flat, chosen):
         for i, (label, run) in enumerate(runs):
             key = resolve_tag(run, tag)
-            if key is not None:
-                steps, values = zip(*run[key])
+            points = [] if key is None else run[key] if args.smooth == 1 else rolling_mean(run, key, args.smooth)
+            if points:
+                steps, values = zip(*points)
                 # the run the figure is about on top: the others are its background
                 ax.plot(steps, values, lw=1.2, label=label if others else None, zorder=3 if i == 0 else 2)
-        ax.set_title(tag, fontsize=9)
+        ax.set_title(tag if args.smooth == 1 else f"{tag} (mean of {args.smooth})", fontsize=9)
         ax.set_xlabel("iteration")
         ax.grid(alpha=0.3)
         if others:

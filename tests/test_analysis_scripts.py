@@ -286,3 +286,32 @@ def test_curve_windows_weighs_episode_means_by_episodes(tmp_path, capsys):
         windows.main([str(tmp_path), "--tags", "No/such_tag"])
     with pytest.raises(SystemExit):
         windows.main([str(tmp_path / "missing")])
+
+
+def test_rolling_mean_weighs_episode_means_and_plot_training_draws_it(tmp_path):
+    from torch.utils.tensorboard import SummaryWriter
+
+    from robot_rl.training.curves import load_scalars, rolling_mean
+
+    shares = [1.0, 0.0, 0.0, 1.0]
+    counts = [100, 1, 1, 50]
+    with SummaryWriter(log_dir=str(tmp_path / "run")) as writer:
+        for step, (share, count) in enumerate(zip(shares, counts)):
+            writer.add_scalar("Episode_Termination/course_completed", share, step)
+            writer.add_scalar("Episode/count", count, step)
+            writer.add_scalar("Policy/mean_std", float(step), step)
+    series = load_scalars(tmp_path / "run")
+    smoothed = rolling_mean(series, "Episode_Termination/course_completed", 2)
+    # trailing pairs: (100*1)/100, (100*1 + 0)/101, 0/2, (0 + 50)/51
+    assert [s for s, _ in smoothed] == [0, 1, 2, 3]
+    assert [v for _, v in smoothed] == pytest.approx([1.0, 100 / 101, 0.0, 50 / 51])
+    assert [v for _, v in rolling_mean(series, "Policy/mean_std", 3)] == pytest.approx([0.0, 0.5, 1.0, 2.0])
+    assert rolling_mean(series, "No/such_tag", 3) == []
+    out = tmp_path / "fig.png"
+    assert _script("plot_training").main([str(tmp_path / "run"), "--out", str(out), "--smooth", "2", "--tags",
+                                          "Episode_Termination/course_completed", "Policy/mean_std"]) == 0
+    assert out.stat().st_size > 0
+    raw = [line.split(",") for line in out.with_suffix(".csv").read_text().splitlines()[1:]]
+    assert [float(v) for tag, _, v in raw if tag == "Episode_Termination/course_completed"] == shares  # the CSV stays raw
+    with pytest.raises(SystemExit):
+        _script("plot_training").main([str(tmp_path / "run"), "--out", str(out), "--smooth", "0"])

@@ -121,6 +121,29 @@ def load_curve_csv(path: str | Path, label: str) -> dict[str, list[tuple[int, fl
     return series
 
 
+def rolling_mean(series: dict[str, list[tuple[int, float]]], tag: str, window: int) -> list[tuple[int, float]]:
+    """``series[tag]`` smoothed: at each logged iteration the mean over it and the ``window - 1``
+    logged iterations before it, weighted as :func:`window_mean` weighs (an episode mean by
+    ``Episode/count`` where every point has a count, else unweighted). ``[]`` if not logged."""
+    if window < 1:
+        raise ValueError(f"window must be >= 1, got {window}")
+    key = resolve_tag(series, tag)
+    points = series.get(key, []) if key is not None else []
+    counts = dict(series.get(EPISODE_COUNT_TAG, [])) if is_episode_mean(tag) else {}
+    weighted = bool(points) and bool(counts) and all(i in counts for i, _ in points)
+    weights = [counts[i] if weighted else 1.0 for i, _ in points]
+    out, sum_wv, sum_w = [], 0.0, 0.0
+    for k, (i, v) in enumerate(points):
+        sum_wv += weights[k] * v
+        sum_w += weights[k]
+        if k >= window:  # the point that left the window
+            sum_wv -= weights[k - window] * points[k - window][1]
+            sum_w -= weights[k - window]
+        if sum_w > 0:
+            out.append((i, sum_wv / sum_w))
+    return out
+
+
 def recent_mean(run_dir: str | Path, tag: str, window: int) -> float | None:
     """Mean of ``tag`` (or its renamed partner, :func:`resolve_tag`) over the last ``window`` logged
     iterations of the run, an episode mean weighted by episodes (:func:`window_mean`); None when
