@@ -285,7 +285,7 @@ def test_a_later_session_wins_where_two_logged_the_same_iteration(tmp_path):
     assert recent_mean(tmp_path / "empty", "Episode_Termination/course_completed", 5) is None
 
 
-def test_course_completion_is_weighted_by_the_episodes_that_ended(tmp_path):
+def test_course_completion_is_weighted_by_the_episodes_that_ended(tmp_path, caplog):
     """After a resume every world starts together: a few iterations see one early failure each, then
     one sees a crowd of finished courses. The gate's mean is the share over all those episodes
     (closed form below), not the mean of per-iteration shares."""
@@ -304,6 +304,17 @@ def test_course_completion_is_weighted_by_the_episodes_that_ended(tmp_path):
     weighted = recent_mean(tmp_path, "Episode_Termination/course_completed", 10)
     assert weighted == pytest.approx(90 / 100)  # 90 completed of 100 episodes
     assert sum(shares) / 10 < 0.1  # the per-iteration mean the gate used to read
+    # the gate lets a budget close this teacher (0.9 >= 0.8), says so in the log and records it
+    from robot_rl.training.pipeline import completion_gate
+
+    entry = {"run_dir": str(tmp_path)}
+    with caplog.at_level("INFO", logger="robot_rl.training.pipeline"):
+        assert completion_gate(PipelineCfg(stage_min_completion={"teacher": 0.8}, completion_window=10),
+                               "teacher", entry) is None
+    assert entry["course_completed"] == 0.9
+    assert "0.900 of the episodes of its last 10 iterations completed their course" in caplog.text
+    why = completion_gate(PipelineCfg(stage_min_completion={"teacher": 0.95}, completion_window=10), "teacher", entry)
+    assert why is not None and "0.900, below teacher.min_completion=0.95" in why
     series = load_scalars(tmp_path)
     assert window_mean(series, "Episode_Termination/course_completed", 0, 8) == 0.0
     assert window_mean(series, "Episode_Termination/course_completed", 20, 30) is None

@@ -265,6 +265,9 @@ def completion_gate(cfg: PipelineCfg, stage: str, entry: dict) -> str | None:
     close it (``stage_min_completion``), or None when it may."""
     share = recent_mean(entry["run_dir"], COURSE_COMPLETED_TAG, cfg.completion_window)
     entry["course_completed"] = None if share is None else round(share, 4)
+    if share is not None:  # in the log tail a device call returns: the stage's state at a glance
+        log.info("stage %s: %.3f of the episodes of its last %d iterations completed their course",
+                 stage, share, cfg.completion_window)
     need = cfg.stage_min_completion.get(stage)
     if need is None:
         return None
