@@ -29,10 +29,9 @@ def window_mean(series: dict[str, list[tuple[int, float]]], tag: str, first: int
     iteration in which one episode ended counts as much as one in which 1600 did: after a resume
     every world starts together, the first endings are the early failures, and the unweighted
     course completion of the next few hundred iterations dips with no change in the policy (the
-    thirty-sixth session's fixed-T teacher, resumed at 3438: 0.73 unweighted over 3400-3499,
-    0.985 weighted).
-    Without a count for every iteration of the window (runs logged before it existed) the mean is
-    unweighted.
+    thirty-sixth session's fixed-T teacher, resumed at 3438: 0.73 unweighted over 3400-3499, 0.985
+    weighted). Without a count for every iteration of the window (runs logged before it existed)
+    the mean is unweighted.
     """
     key = resolve_tag(series, tag)
     points = [(i, v) for i, v in series.get(key, []) if first <= i <= last] if key is not None else []
