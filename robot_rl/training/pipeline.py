@@ -97,12 +97,13 @@ class PipelineCfg:
     ``teacher.min_completion=0.8``): the mean share of episode endings that finished their course
     (``Episode_Termination/course_completed``) over the stage's last ``completion_window`` logged
     iterations, each iteration weighted by the episodes that ended in it (``curves.window_mean``:
-    right after a resume most iterations see one early failure each). Below it the budget only
-    stops the stage: it stays open, the pipeline stops there and the next invocation trains it on. Why: a teacher closed too early is cloned as it is (the
-    twelfth session closed an ablation's teacher by budget at 1805 iterations and 0.32 completion;
-    its mean action stalled, and so did the student distilled from it, while the proposed teacher
-    went from 0.27 to 0.88 between iterations 2300 and 2350). Stages not named close on their
-    budget unconditionally; ``max_iterations`` always closes a stage."""
+    right after a resume most iterations see one early failure each). Below it the budget only stops
+    the stage: it stays open, the pipeline stops there and the next invocation trains it on. Why: a
+    teacher closed too early is cloned as it is (the twelfth session closed an ablation's teacher by
+    budget at 1805 iterations and 0.32 completion; its mean action stalled, and so did the student
+    distilled from it, while the proposed teacher went from 0.27 to 0.88 between iterations 2300 and
+    2350). Stages not named close on their budget unconditionally; ``max_iterations`` always closes
+    a stage."""
 
     completion_window: int = 50
     """Iterations over which ``stage_min_completion`` averages (CLI ``completion_window=50``)."""
