@@ -75,6 +75,7 @@ def test_terminated_world_is_reset_and_logged(env):
     assert bool(done[2]) and not bool(done[[0, 1, 3]].any())
     assert not bool(extras["time_outs"][2])
     assert extras["log"]["Episode_Termination/off_course_lateral"] == pytest.approx(1.0)
+    assert float(extras["log"]["Episode/count"]) == 1.0  # what the logger weighs this step's means by
     assert env.episode_length_buf[2] == 0 and env.episode_length_buf[0] > 0
     assert abs(float(env.robot.root_pos_w[2, 1])) < 0.01
 

@@ -149,3 +149,24 @@ def test_logging_the_extras_costs_two_device_ops_per_key_not_one_per_step():
     assert device_ops <= 40 * 2 + 2, device_ops  # a cat and a mean per key, one stack, one copy
     _log(ours)  # the rest of rsl-rl's log, on host tensors
     assert ours.writer.scalars["Episode_Reward/term_7"] == pytest.approx(ref.writer.scalars["Episode_Reward/term_7"])
+
+
+def test_read_outs_of_one_iteration_are_weighted_by_their_episodes():
+    """Two read-outs of the episode statistics in one iteration (the indexed-reset path logs each
+    step with an ending): one episode that failed, then three of which two completed. The iteration
+    logs 2 of 4 completed and 4 episodes, not the mean of 0 and 2/3 and a count of 2."""
+    logger = _logger(DeviceEpisodeLogger)
+    logger.writer = _Writer()
+    read_outs = [{"Episode_Termination/course_completed": torch.tensor(0.0), "Episode/count": torch.tensor(1.0),
+                  "Terrain/level_mean": torch.tensor(3.0)},
+                 {},
+                 {"Episode_Termination/course_completed": torch.tensor(2 / 3), "Episode/count": torch.tensor(3.0),
+                  "Terrain/level_mean": torch.tensor(5.0)},
+                 {}]
+    for (rewards, dones), extras in zip(_steps(4), read_outs):
+        _env_step(logger, rewards, dones, {"log": dict(extras)})
+    _log(logger)
+    scalars = logger.writer.scalars
+    assert scalars["Episode_Termination/course_completed"] == pytest.approx(0.5)
+    assert scalars["Episode/count"] == pytest.approx(4.0)
+    assert scalars["Terrain/level_mean"] == pytest.approx(4.0)  # not an episode mean: rsl-rl's plain mean

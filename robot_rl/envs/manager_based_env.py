@@ -106,8 +106,8 @@ class EnvCfg:
     episode_log_every: int | None = None
     """With masked resets: steps between two read-outs of the episode statistics. None: the
     training runner's rollout length (``agent.num_steps_per_env``, set by ``train``; 24 for an env
-    built alone), so each logged iteration holds one read-out and ``Episode/count`` is the number of
-    episodes that ended in it (rsl-rl averages several read-outs of an iteration unweighted)."""
+    built alone), so each logged iteration holds one read-out. (Several read-outs of one iteration
+    are weighed by their ``Episode/count`` in the training logger; one is also fewer host reads.)"""
 
     compile_resets: bool = False
     """With masked resets on CUDA: ``torch.compile`` the course arithmetic of the reset graph (97 of
@@ -243,6 +243,7 @@ class ManagerBasedRLEnv:
             if n_ok > 0:  # (this path syncs anyway) no healthy episode ended: nothing to average
                 extras["log"].update({k: torch.where(ok, v[reset_ids].float(), 0.0).sum() / n_ok
                                       for k, v in values.items()})
+                extras["log"]["Episode/count"] = n_ok  # the logger weighs this step's means by it
             extras["log"].update(self.terrain.log())
             self.reward_manager.reset(reset_ids)
             self._reset_envs(reset_ids, values["Episode/success_rate"][reset_ids])

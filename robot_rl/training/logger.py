@@ -26,6 +26,7 @@ from __future__ import annotations
 import torch
 
 from rsl_rl.utils.logger import Logger
+from robot_rl.training.curves import EPISODE_COUNT_TAG, is_episode_mean
 from robot_rl.training.rsl_rl_version import rsl_rl_major
 
 # rsl-rl-lib 5.x or 6.x; another major version fails here, saying what to install
@@ -85,13 +86,30 @@ class DeviceEpisodeLogger(Logger):
         """Replace the per-step extras by one dict of their means, read from the device at once.
 
         A key's mean is over all its values in all steps, as rsl-rl's (a step without the key
-        adds nothing; a Python number counts as one float32 value)."""
+        adds nothing; a Python number counts as one float32 value). Except where the env read out
+        its episode statistics more than once in the iteration (the indexed-reset path logs every
+        step with an ending; a rollout longer than ``env.episode_log_every``): there an episode
+        mean is weighted by each read-out's ``Episode/count``, and the count is summed, so the
+        iteration logs the mean over its episodes and how many ended, not a mean of read-outs."""
         if not self.ep_extras:
             return
         keys = list(dict.fromkeys(k for step in self.ep_extras for k in step))
         means = []
         for k in keys:
-            given = [step[k] for step in self.ep_extras if k in step]
+            with_key = [step for step in self.ep_extras if k in step]
+            if len(with_key) > 1 and all(EPISODE_COUNT_TAG in step for step in with_key) and (
+                    k == EPISODE_COUNT_TAG or is_episode_mean(k)):
+                counts = torch.stack([torch.as_tensor(s[EPISODE_COUNT_TAG], device=self.device).float().reshape(())
+                                      for s in with_key])
+                if k == EPISODE_COUNT_TAG:
+                    means.append(counts.sum())
+                    continue
+                if all(torch.as_tensor(s[k]).numel() == 1 for s in with_key):
+                    values = torch.stack([torch.as_tensor(s[k], device=self.device).float().reshape(())
+                                          for s in with_key])
+                    means.append((values * counts).sum() / counts.sum().clamp_min(1.0))
+                    continue
+            given = [step[k] for step in with_key]
             parts = [v.to(self.device).reshape(-1) for v in given if isinstance(v, torch.Tensor)]
             numbers = [float(v) for v in given if not isinstance(v, torch.Tensor)]
             if numbers:  # one small tensor for all of a key's Python numbers
