@@ -190,6 +190,7 @@ class ManagerBasedRLEnv:
         self._use_graphs = cfg.capture_graphs and dev.type == "cuda"
         self._episode_stats = EpisodeStats(dev)
         self._steps_since_log = 0
+        self._episode_log_every = cfg.episode_log_every or 24  # None: set by train, else 24
         # the reset path this env takes (cfg.masked_resets resolved)
         has_reset_events = bool(self.event_manager.terms["reset"])
         self.masked_resets = (dev.type == "cuda" and not has_reset_events) if cfg.masked_resets is None \
@@ -275,7 +276,7 @@ class ManagerBasedRLEnv:
         self._run("observations", self._observe)
         extras = {"time_outs": self._time_out_buf, "log": {}}
         self._steps_since_log += 1
-        if self._steps_since_log >= (self.cfg.episode_log_every or 24):
+        if self._steps_since_log >= self._episode_log_every:
             self._steps_since_log = 0
             extras["log"].update(self._episode_stats.emit())
             extras["log"].update(self.terrain.log())

@@ -21,6 +21,18 @@ def is_episode_mean(tag: str) -> bool:
     return tag.startswith(("Episode_", "Episode/")) and tag != EPISODE_COUNT_TAG
 
 
+def _episode_weights(series: dict[str, list[tuple[int, float]]], tag: str,
+                     points: list[tuple[int, float]]) -> list[float] | None:
+    """Each point's ``Episode/count`` when ``tag`` is an episode mean and every point has a count;
+    None (weigh the points equally) otherwise."""
+    if not is_episode_mean(tag):
+        return None
+    counts = dict(series.get(EPISODE_COUNT_TAG, []))
+    if not points or not all(i in counts for i, _ in points):
+        return None
+    return [counts[i] for i, _ in points]
+
+
 def window_mean(series: dict[str, list[tuple[int, float]]], tag: str, first: int, last: int) -> float | None:
     """Mean of ``series[tag]`` over its logged iterations ``first..last`` (inclusive); None if none.
 
@@ -37,12 +49,9 @@ def window_mean(series: dict[str, list[tuple[int, float]]], tag: str, first: int
     points = [(i, v) for i, v in series.get(key, []) if first <= i <= last] if key is not None else []
     if not points:
         return None
-    if is_episode_mean(tag):
-        counts = dict(series.get(EPISODE_COUNT_TAG, []))
-        if all(i in counts for i, _ in points):
-            total = sum(counts[i] for i, _ in points)
-            if total > 0:
-                return sum(counts[i] * v for i, v in points) / total
+    weights = _episode_weights(series, tag, points)
+    if weights is not None and sum(weights) > 0:
+        return sum(w * v for w, (_, v) in zip(weights, points)) / sum(weights)
     return sum(v for _, v in points) / len(points)
 
 
@@ -128,9 +137,7 @@ def rolling_mean(series: dict[str, list[tuple[int, float]]], tag: str, window: i
         raise ValueError(f"window must be >= 1, got {window}")
     key = resolve_tag(series, tag)
     points = series.get(key, []) if key is not None else []
-    counts = dict(series.get(EPISODE_COUNT_TAG, [])) if is_episode_mean(tag) else {}
-    weighted = bool(points) and bool(counts) and all(i in counts for i, _ in points)
-    weights = [counts[i] if weighted else 1.0 for i, _ in points]
+    weights = _episode_weights(series, tag, points) or [1.0] * len(points)
     out, sum_wv, sum_w = [], 0.0, 0.0
     for k, (i, v) in enumerate(points):
         sum_wv += weights[k] * v

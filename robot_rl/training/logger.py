@@ -94,22 +94,27 @@ class DeviceEpisodeLogger(Logger):
         if not self.ep_extras:
             return
         keys = list(dict.fromkeys(k for step in self.ep_extras for k in step))
+        # the read-outs' episode counts, stacked once for every key weighted by them
+        counted = [i for i, step in enumerate(self.ep_extras) if EPISODE_COUNT_TAG in step]
+        counts = (torch.stack([torch.as_tensor(self.ep_extras[i][EPISODE_COUNT_TAG], device=self.device)
+                               .float().reshape(()) for i in counted]) if len(counted) > 1 else None)
+        position = {i: j for j, i in enumerate(counted)}
         means = []
         for k in keys:
-            with_key = [step for step in self.ep_extras if k in step]
-            if len(with_key) > 1 and all(EPISODE_COUNT_TAG in step for step in with_key) and (
-                    k == EPISODE_COUNT_TAG or is_episode_mean(k)):
-                counts = torch.stack([torch.as_tensor(s[EPISODE_COUNT_TAG], device=self.device).float().reshape(())
-                                      for s in with_key])
+            with_key = [i for i, step in enumerate(self.ep_extras) if k in step]
+            if (counts is not None and len(with_key) > 1 and all(i in position for i in with_key)
+                    and (k == EPISODE_COUNT_TAG or is_episode_mean(k))):
+                # (an episode key comes with every count, so this is all the counts but for odd extras)
+                key_counts = counts if with_key == counted else counts[[position[i] for i in with_key]]
                 if k == EPISODE_COUNT_TAG:
-                    means.append(counts.sum())
+                    means.append(key_counts.sum())
                     continue
-                if all(torch.as_tensor(s[k]).numel() == 1 for s in with_key):
-                    values = torch.stack([torch.as_tensor(s[k], device=self.device).float().reshape(())
-                                          for s in with_key])
-                    means.append((values * counts).sum() / counts.sum().clamp_min(1.0))
+                if all(torch.as_tensor(self.ep_extras[i][k]).numel() == 1 for i in with_key):
+                    values = torch.stack([torch.as_tensor(self.ep_extras[i][k], device=self.device).float().reshape(())
+                                          for i in with_key])
+                    means.append((values * key_counts).sum() / key_counts.sum().clamp_min(1.0))
                     continue
-            given = [step[k] for step in with_key]
+            given = [self.ep_extras[i][k] for i in with_key]
             parts = [v.to(self.device).reshape(-1) for v in given if isinstance(v, torch.Tensor)]
             numbers = [float(v) for v in given if not isinstance(v, torch.Tensor)]
             if numbers:  # one small tensor for all of a key's Python numbers
