@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gzip
+import importlib.util
 import io
 import json
 import os
@@ -23,6 +24,14 @@ def _carry(tmp_path, name, parts):
     for p in parts:
         shutil.copy(p, carried / p.name)
     return carried
+
+
+def _script(name):
+    """A script under scripts/ as a module."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def _run(phase_args, work, out, run_dir=None, **extra_env):
@@ -95,9 +104,15 @@ def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
         stages = json.load(tar.extractfile(next(n for n in tar.getnames() if n.endswith("pipeline.json"))))["stages"]
     assert stages["teacher"]["status"] == "done" and stages["distill"]["status"] == "stopped"
     assert "finetune" not in stages
+    # the closed teacher's events stay behind (scripts/slim_parts.py): the next call resumes without them
+    slimmed = tmp_path / "carry"
+    assert _script("slim_parts").main([str(tmp_path / "outd"), str(slimmed)]) == 0
+    with tarfile.open(fileobj=io.BytesIO(b"".join(p.read_bytes() for p in sorted(slimmed.glob("pipeline.tar.part.*"))))) as tar:
+        slim_names = tar.getnames()
+    assert not any("/teacher/" in n and "tfevents" in n for n in slim_names)
+    assert any("/distill/" in n and "tfevents" in n for n in slim_names)
     # then every stage closed: distillation, finetune, the Table I evaluation
-    second = _run(["continue", "400", "0", "2", "2"], tmp_path / "w2", tmp_path / "out2",
-                  run_dir=_carry(tmp_path, "carry", parts))
+    second = _run(["continue", "400", "0", "2", "2"], tmp_path / "w2", tmp_path / "out2", run_dir=slimmed)
     assert second.returncode == 0, second.stdout[-2000:] + second.stderr[-2000:]
     assert not (tmp_path / "out2" / "teacher_rollout.txt").exists()  # a closed teacher is not rolled out
     joined = tmp_path / "back.tar"
