@@ -1,6 +1,5 @@
 """The analysis scripts: gait_stats and reward_by_step on the shipped policies (CPU, 2 worlds), plot_training on hand-written events."""
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -11,16 +10,9 @@ STUDENT = ROOT / "policies" / "g1_stones_student_finetuned" / "model_5981.pt"
 BASELINE = ROOT / "policies" / "g1_stones_baseline" / "model_2469.pt"
 
 
-def _script(name):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_gait_stats_counts_steps_of_two_policies(tmp_path, capsys):
+def test_gait_stats_counts_steps_of_two_policies(tmp_path, capsys, load_script):
     out = tmp_path / "gait.json"
-    assert _script("gait_stats").main([f"baseline={BASELINE}", f"student={STUDENT}", "--terrain", "flat",
+    assert load_script("gait_stats").main([f"baseline={BASELINE}", f"student={STUDENT}", "--terrain", "flat",
                                        "--difficulty", "0.0", "--num-envs", "2", "--seconds", "3",
                                        "--min-steps", "2", "--json", str(out)]) == 0
     report = json.loads(out.read_text())
@@ -32,12 +24,12 @@ def test_gait_stats_counts_steps_of_two_policies(tmp_path, capsys):
         assert len(report["policies"][label]["worlds"]) == 2
     assert "student" in capsys.readouterr().out
     with pytest.raises(SystemExit):
-        _script("gait_stats").main([f"x={tmp_path / 'missing.pt'}"])
+        load_script("gait_stats").main([f"x={tmp_path / 'missing.pt'}"])
 
 
-def test_reward_by_step_splits_the_planner_steps(capsys):
+def test_reward_by_step_splits_the_planner_steps(capsys, load_script):
     # (a config override after the options: the planner rule the shipped student was not trained with)
-    assert _script("reward_by_step").main([str(STUDENT), "--difficulty", "0.0", "--num-envs", "2",
+    assert load_script("reward_by_step").main([str(STUDENT), "--difficulty", "0.0", "--num-envs", "2",
                                            "--seconds", "2.5", "--settle-s", "0.5",
                                            "env.reference.stance_index_rule=advance"]) == 0
     lines = capsys.readouterr().out.splitlines()
@@ -48,10 +40,10 @@ def test_reward_by_step_splits_the_planner_steps(capsys):
     # the CLF term pays at most its weight (10) per second
     assert all(0.0 <= float(v) <= 10.0 for v in clf.split()[1:] if v != "nan")
     with pytest.raises(SystemExit):  # no planner, no steps to split by
-        _script("reward_by_step").main([str(BASELINE), "--num-envs", "1", "--seconds", "0.1"])
+        load_script("reward_by_step").main([str(BASELINE), "--num-envs", "1", "--seconds", "0.1"])
 
 
-def test_plot_training_draws_two_runs_into_one_figure(tmp_path):
+def test_plot_training_draws_two_runs_into_one_figure(tmp_path, load_script):
     from torch.utils.tensorboard import SummaryWriter
 
     for name, value in (("a", 0.25), ("b", 0.75)):
@@ -60,7 +52,7 @@ def test_plot_training_draws_two_runs_into_one_figure(tmp_path):
                 writer.add_scalar("Episode_Termination/course_completed", value, step)
                 writer.add_scalar("Train/mean_reward", 10 * value, step)
     out = tmp_path / "cmp.png"
-    plot = _script("plot_training")
+    plot = load_script("plot_training")
     assert plot.main([str(tmp_path / "a"), "--label", "A", "--also", f"B={tmp_path / 'b'}", "--out", str(out),
                       "--tags", "Episode_Termination/course_completed"]) == 0
     assert out.stat().st_size > 0
@@ -71,7 +63,7 @@ def test_plot_training_draws_two_runs_into_one_figure(tmp_path):
         plot.main([str(tmp_path / "a"), "--also", "no-label", "--out", str(out)])
 
 
-def test_a_run_of_rsl_rl_5x_and_one_of_6x_share_the_renamed_tags(tmp_path):
+def test_a_run_of_rsl_rl_5x_and_one_of_6x_share_the_renamed_tags(tmp_path, load_script):
     """rsl-rl-lib 6.x writes Train/mean_reward as Training/mean_reward: one tag list reads both runs,
     each under its own name, and the pipeline's reader finds either."""
     from torch.utils.tensorboard import SummaryWriter
@@ -83,7 +75,7 @@ def test_a_run_of_rsl_rl_5x_and_one_of_6x_share_the_renamed_tags(tmp_path):
             for step in range(4):
                 writer.add_scalar(tag, step + (0.5 if name == "six" else 0.0), step)
     out = tmp_path / "both.png"
-    assert _script("plot_training").main([str(tmp_path / "five"), "--label", "5x", "--also", f"6x={tmp_path / 'six'}",
+    assert load_script("plot_training").main([str(tmp_path / "five"), "--label", "5x", "--also", f"6x={tmp_path / 'six'}",
                                           "--out", str(out), "--tags", "Training/mean_reward"]) == 0
     rows = out.with_suffix(".csv").read_text().splitlines()
     assert rows[0] == "step,5x:Train/mean_reward,6x:Train/mean_reward"  # the first run's name for the column
@@ -93,7 +85,7 @@ def test_a_run_of_rsl_rl_5x_and_one_of_6x_share_the_renamed_tags(tmp_path):
     assert recent_mean(tmp_path / "five", "Episode/distance_m", 2) is None
 
 
-def test_plot_training_reads_a_run_back_from_its_csv(tmp_path):
+def test_plot_training_reads_a_run_back_from_its_csv(tmp_path, load_script):
     """``--also LABEL=FILE.csv``: a run whose events are gone is redrawn from the CSV a figure left."""
     from torch.utils.tensorboard import SummaryWriter
 
@@ -101,7 +93,7 @@ def test_plot_training_reads_a_run_back_from_its_csv(tmp_path):
         with SummaryWriter(log_dir=str(tmp_path / name)) as writer:
             for step in range(0, 10, 2 if name == "a" else 3):  # different iterations: empty cells
                 writer.add_scalar("Train/mean_reward", value * step, step)
-    plot = _script("plot_training")
+    plot = load_script("plot_training")
     first = tmp_path / "first.png"
     assert plot.main([str(tmp_path / "a"), "--label", "A", "--also", f"B (old)={tmp_path / 'b'}",
                       "--out", str(first), "--tags", "Train/mean_reward"]) == 0
@@ -119,7 +111,7 @@ def test_plot_training_reads_a_run_back_from_its_csv(tmp_path):
         plot.main([str(tmp_path / "a"), "--also", f"C={first.with_suffix('.csv')}", "--out", str(again)])
 
 
-def test_a_one_run_figure_csv_is_read_back_as_that_run(tmp_path):
+def test_a_one_run_figure_csv_is_read_back_as_that_run(tmp_path, load_script):
     """A figure of one run writes a long CSV (tag,step,value); ``--also LABEL=FILE.csv`` draws it
     under LABEL (the fifteenth session drew the no-momentum finetune against the proposed one's
     ninth-session CSV, whose events are gone)."""
@@ -129,7 +121,7 @@ def test_a_one_run_figure_csv_is_read_back_as_that_run(tmp_path):
         for step in range(4):
             writer.add_scalar("Train/mean_reward", 2.0 * step, step)
             writer.add_scalar("Episode/distance_m", 0.5 + step, step)
-    plot = _script("plot_training")
+    plot = load_script("plot_training")
     single = tmp_path / "single.png"
     assert plot.main([str(tmp_path / "old"), "--out", str(single), "--tags", "Train/mean_reward", "Episode/distance_m"]) == 0
     assert single.with_suffix(".csv").read_text().splitlines()[0] == "tag,step,value"
@@ -146,22 +138,22 @@ def test_a_one_run_figure_csv_is_read_back_as_that_run(tmp_path):
     assert "old:Train/mean_reward" in both.with_suffix(".csv").read_text().splitlines()[0]
 
 
-def test_warp_and_plain_mujoco_agree_step_by_step_to_rounding():
+def test_warp_and_plain_mujoco_agree_step_by_step_to_rounding(load_script):
     """scripts/compare_warp_mujoco.py: MuJoCo-Warp stays within ten times what a float32-sized start
     offset moves plain MuJoCo by, the robot standing on the start platform (4.0 and 4.1 alike; 4.1 was
     1e3 times off at step 0 only from the old start half inside the platform, where the 5-iteration
     solve is cut short)."""
-    rows = _script("compare_warp_mujoco").compare(steps=2)
+    rows = load_script("compare_warp_mujoco").compare(steps=2)
     assert [r["step"] for r in rows] == [0, 1]
     for r in rows:
         assert 0 < r["c_vs_perturbed_c"] < 1e-4 and r["ncon_c"] > 0
         assert r["warp_vs_c"] < 10 * r["c_vs_perturbed_c"], r
 
 
-def test_stall_diagnostics_reports_each_failed_world_with_its_timeline(tmp_path, capsys):
+def test_stall_diagnostics_reports_each_failed_world_with_its_timeline(tmp_path, capsys, load_script):
     # a 1.5 s time limit: every world's first episode ends unfinished ('time_limit', a failure)
     visits_json = tmp_path / "visits.json"
-    assert _script("stall_diagnostics").main([str(STUDENT), "--num-envs", "2", "--max-time-s", "1.5",
+    assert load_script("stall_diagnostics").main([str(STUDENT), "--num-envs", "2", "--max-time-s", "1.5",
                                               "--timeline-s", "0.6", "--timeline-every-s", "0.2",
                                               "--json", str(visits_json)]) == 0
     lines = capsys.readouterr().out.splitlines()
@@ -182,16 +174,16 @@ def test_stall_diagnostics_reports_each_failed_world_with_its_timeline(tmp_path,
     assert failed_at == [(w, int(rows[w][4])) for w in (0, 1)]
     assert all(i <= int(rows[w][4]) for w, i in zip(visits["world"], visits["stone"]))
     # pooling the file twice doubles every count of the two tables (by rise, by gap)
-    assert _script("stall_diagnostics").main(["--pool", str(visits_json), str(visits_json)]) == 0
+    assert load_script("stall_diagnostics").main(["--pool", str(visits_json), str(visits_json)]) == 0
     total = [ln.split() for ln in capsys.readouterr().out.splitlines() if ln.split()[:1] == ["all"]]
     assert total == [["all", str(2 * len(visits["world"])), "4"]] * 2
     with pytest.raises(SystemExit):  # no planner: no stance stone to read
-        _script("stall_diagnostics").main([str(BASELINE), "--num-envs", "1", "--max-time-s", "0.1"])
+        load_script("stall_diagnostics").main([str(BASELINE), "--num-envs", "1", "--max-time-s", "0.1"])
 
 
-def test_stone_visits_of_a_hand_made_history():
+def test_stone_visits_of_a_hand_made_history(load_script):
     import torch
-    sd = _script("stall_diagnostics")
+    sd = load_script("stall_diagnostics")
     x = torch.tensor([0.0, 0.4, 0.8, 1.2]).expand(2, 4)
     z = torch.tensor([[0.0, 0.05, 0.0, 0.1], [0.0, -0.04, 0.02, 0.02]])
     footholds = torch.stack((x, torch.zeros(2, 4), z), -1)
@@ -205,9 +197,9 @@ def test_stone_visits_of_a_hand_made_history():
                    (1, 0): (-0.04, 0.4, False), (1, 1): (0.06, 0.4, False), (1, 2): (0.0, 0.4, False)}
 
 
-def test_stone_visits_count_riser_contact_steps_per_visit_until_the_ending():
+def test_stone_visits_count_riser_contact_steps_per_visit_until_the_ending(load_script):
     import torch
-    sd = _script("stall_diagnostics")
+    sd = load_script("stall_diagnostics")
     x = torch.tensor([0.0, 0.4, 0.8, 1.2]).expand(1, 4)
     footholds = torch.stack((x, torch.zeros(1, 4), torch.zeros(1, 4)), -1)
     stance = torch.tensor([[0, 0, 1, 1, 1, 2]])
@@ -216,12 +208,12 @@ def test_stone_visits_count_riser_contact_steps_per_visit_until_the_ending():
     assert dict(zip(v["stone"].tolist(), v["riser_steps"].tolist())) == {0: 1, 1: 2}
 
 
-def test_riser_contact_reads_side_contacts_of_robot_geoms_only():
+def test_riser_contact_reads_side_contacts_of_robot_geoms_only(load_script):
     import math
     from types import SimpleNamespace
 
     import torch
-    sd = _script("stall_diagnostics")
+    sd = load_script("stall_diagnostics")
 
     def frame(tilt_deg):  # contact normal tilted from vertical by tilt_deg, in the x-z plane
         t = math.radians(tilt_deg)
@@ -251,8 +243,8 @@ def test_riser_contact_reads_side_contacts_of_robot_geoms_only():
     assert sd.riser_contact(env).tolist() == [True, False, True, False]
 
 
-def test_wilson_interval_closed_forms():
-    sd = _script("stall_diagnostics")
+def test_wilson_interval_closed_forms(load_script):
+    sd = load_script("stall_diagnostics")
     lo, hi = sd.wilson_interval(0, 10)
     assert lo == 0.0 and hi == pytest.approx(1.96**2 / (10 + 1.96**2))  # no failures: z^2 / (n + z^2)
     lo, hi = sd.wilson_interval(5, 10)
@@ -260,7 +252,7 @@ def test_wilson_interval_closed_forms():
     assert sd.wilson_interval(0, 0) == (0.0, 1.0)
 
 
-def test_curve_windows_weighs_episode_means_by_episodes(tmp_path, capsys):
+def test_curve_windows_weighs_episode_means_by_episodes(tmp_path, capsys, load_script):
     """Two windows of 5 iterations: in the first, four iterations with one failed episode each and
     one with 16 episodes, 12 of them completed; the printed share is 12 / 20, not the mean of the
     per-iteration shares (0.15). The action std is a plain mean."""
@@ -273,7 +265,7 @@ def test_curve_windows_weighs_episode_means_by_episodes(tmp_path, capsys):
             writer.add_scalar("Episode_Termination/course_completed", share, step)
             writer.add_scalar("Episode/count", count, step)
             writer.add_scalar("Policy/mean_std", 0.5 - 0.01 * step, step)
-    windows = _script("curve_windows")
+    windows = load_script("curve_windows")
     assert windows.main([str(tmp_path), "--window", "5", "--tags", "Episode_Termination/course_completed",
                          "Policy/mean_std", "Episode/count"]) == 0
     lines = capsys.readouterr().out.splitlines()
@@ -288,7 +280,7 @@ def test_curve_windows_weighs_episode_means_by_episodes(tmp_path, capsys):
         windows.main([str(tmp_path / "missing")])
 
 
-def test_rolling_mean_weighs_episode_means_and_plot_training_draws_it(tmp_path):
+def test_rolling_mean_weighs_episode_means_and_plot_training_draws_it(tmp_path, load_script):
     from torch.utils.tensorboard import SummaryWriter
 
     from robot_rl.training.curves import load_scalars, rolling_mean
@@ -308,10 +300,10 @@ def test_rolling_mean_weighs_episode_means_and_plot_training_draws_it(tmp_path):
     assert [v for _, v in rolling_mean(series, "Policy/mean_std", 3)] == pytest.approx([0.0, 0.5, 1.0, 2.0])
     assert rolling_mean(series, "No/such_tag", 3) == []
     out = tmp_path / "fig.png"
-    assert _script("plot_training").main([str(tmp_path / "run"), "--out", str(out), "--smooth", "2", "--tags",
+    assert load_script("plot_training").main([str(tmp_path / "run"), "--out", str(out), "--smooth", "2", "--tags",
                                           "Episode_Termination/course_completed", "Policy/mean_std"]) == 0
     assert out.stat().st_size > 0
     raw = [line.split(",") for line in out.with_suffix(".csv").read_text().splitlines()[1:]]
     assert [float(v) for tag, _, v in raw if tag == "Episode_Termination/course_completed"] == shares  # the CSV stays raw
     with pytest.raises(SystemExit):
-        _script("plot_training").main([str(tmp_path / "run"), "--out", str(out), "--smooth", "0"])
+        load_script("plot_training").main([str(tmp_path / "run"), "--out", str(out), "--smooth", "0"])

@@ -2,27 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
 
 import pytest
 
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
-
-
-def _load(name: str):
-    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
 
 @pytest.fixture(scope="module")
-def rows():
-    bench = _load("benchmark")
+def rows(load_script):
+    bench = load_script("benchmark")
     return bench.bench_one("G1-Stones-Teacher", 2, steps=1, repeats=1, ppo_iters=1, device="cpu", overrides=[],
                            update_variants=("", "agent.num_steps_per_env=8"))
 
@@ -41,14 +28,14 @@ def test_each_learner_variant_is_measured_on_the_shared_env(rows):
     assert logged_steps == pytest.approx([24, 8])
 
 
-def test_update_variants_refuse_env_overrides():
-    bench = _load("benchmark")
+def test_update_variants_refuse_env_overrides(load_script):
+    bench = load_script("benchmark")
     with pytest.raises(ValueError, match="agent"):
         bench.bench_one("G1-Stones-Teacher", 2, 1, 1, 1, "cpu", [], update_variants=("env.num_envs=4",))
 
 
-def test_merge_labels_rows_and_returns_the_fastest_learner_at_4096(tmp_path):
-    merge = _load("device_bench_merge")
+def test_merge_labels_rows_and_returns_the_fastest_learner_at_4096(tmp_path, load_script):
+    merge = load_script("device_bench_merge")
     base = {"num_envs": 4096, "ppo_env_steps_per_s": 1.0}
     new = {"meta": {"device": "x"}, "results": [
         {**base, "agent_variant": "", "ppo_env_steps_per_s": 200e3},
@@ -63,9 +50,9 @@ def test_merge_labels_rows_and_returns_the_fastest_learner_at_4096(tmp_path):
     assert labels == ["env.a=1", "env.a=1 agent.tf32_matmul=true", "env.a=1 agent.x=1"]
 
 
-def test_a_distillation_task_is_timed_with_its_own_learner():
+def test_a_distillation_task_is_timed_with_its_own_learner(load_script):
     """The student stage: 120 steps per iteration and the (graphed or rsl-rl) distillation update."""
-    bench = _load("benchmark")
+    bench = load_script("benchmark")
     rows = bench.bench_one("G1-Stones-Distill", 2, steps=1, repeats=1, ppo_iters=1, device="cpu",
                            overrides=["agent.num_steps_per_env=6"],
                            update_variants=("", "agent.graphed_update=true"))
@@ -112,12 +99,12 @@ def test_section_clock_restores_what_it_wrapped():
         clock.wrap(thing, "missing", "m")
 
 
-def test_host_syncs_are_counted_by_the_line_that_made_them():
+def test_host_syncs_are_counted_by_the_line_that_made_them(load_script):
     """The CUDA-only sync count of the benchmark, on hand-made warnings: only sync warnings count,
     grouped by file and line, most frequent first."""
     import warnings
 
-    bench = _load("benchmark")
+    bench = load_script("benchmark")
 
     def caught(message, filename, lineno):
         return warnings.WarningMessage(UserWarning(message), UserWarning, filename, lineno)

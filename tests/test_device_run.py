@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import gzip
-import importlib.util
 import io
 import json
 import os
@@ -26,14 +25,6 @@ def _carry(tmp_path, name, parts):
     return carried
 
 
-def _script(name):
-    """A script under scripts/ as a module."""
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def _run(phase_args, work, out, run_dir=None, **extra_env):
     env = dict(os.environ, SKIP_BENCH="1", NUM_ENVS="2", EVAL_ENVS="2", DIAG_S="0.5", DIAG_ENVS="2",
                DIAG_TIMEOUT_S="60", WORK_DIR=str(work), OUT=str(out), ROBOT_RL_DEVICE="cpu")
@@ -51,7 +42,7 @@ def _run(phase_args, work, out, run_dir=None, **extra_env):
 
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
-def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
+def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path, load_script):
     # a machine with no kernel cache to restore returns the one its run used: a scratch cache
     # folder, seeded from this machine's so that warp need not compile everything again
     cache = tmp_path / "cache"
@@ -106,7 +97,7 @@ def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path):
     assert "finetune" not in stages
     # the closed teacher's events stay behind (scripts/slim_parts.py): the next call resumes without them
     slimmed = tmp_path / "carry"
-    assert _script("slim_parts").main([str(tmp_path / "outd"), str(slimmed)]) == 0
+    assert load_script("slim_parts").main([str(tmp_path / "outd"), str(slimmed)]) == 0
     with tarfile.open(fileobj=io.BytesIO(b"".join(p.read_bytes() for p in sorted(slimmed.glob("pipeline.tar.part.*"))))) as tar:
         slim_names = tar.getnames()
     assert not any("/teacher/" in n and "tfevents" in n for n in slim_names)

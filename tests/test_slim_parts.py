@@ -3,7 +3,6 @@ as scripts/device_run.sh packs and unpacks them."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import logging
 import random
@@ -13,18 +12,10 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
 PIPE = "2026-12-22_00-00-00_fixed_T_seed1"
 
 pytestmark = pytest.mark.skipif(not all(shutil.which(t) for t in ("bash", "tar", "gzip", "split")),
                                 reason="needs bash, tar, gzip and split")
-
-
-def _slim_parts():
-    spec = importlib.util.spec_from_file_location("slim_parts", ROOT / "scripts" / "slim_parts.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _pipeline(root: Path, statuses: dict[str, str]) -> dict[str, bytes]:
@@ -60,11 +51,11 @@ def _unpack(parts: Path, dest: Path) -> dict[str, bytes]:
     return {str(p.relative_to(dest)): p.read_bytes() for p in dest.rglob("*") if p.is_file()}
 
 
-def test_drops_only_the_closed_stages_events(tmp_path, monkeypatch):
+def test_drops_only_the_closed_stages_events(tmp_path, monkeypatch, load_script):
     files = _pipeline(tmp_path / "src", {"teacher": "done", "distill": "stopped"})
     parts = _pack(tmp_path / "src", tmp_path / "parts", part_bytes=30000)
     assert len(parts) >= 3  # the slimmed archive is read back from several parts, in order
-    mod = _slim_parts()
+    mod = load_script("slim_parts")
     monkeypatch.setattr(mod, "PART_BYTES", 20000)  # and written into several
     assert mod.main([str(tmp_path / "parts"), str(tmp_path / "slim")]) == 0
     written = sorted(p.name for p in (tmp_path / "slim").iterdir())
@@ -77,17 +68,17 @@ def test_drops_only_the_closed_stages_events(tmp_path, monkeypatch):
     assert sum((tmp_path / "slim" / n).stat().st_size for n in written) < sum(p.stat().st_size for p in parts) - 30000
 
 
-def test_open_stages_keep_their_events_and_nothing_is_written(tmp_path, caplog):
+def test_open_stages_keep_their_events_and_nothing_is_written(tmp_path, caplog, load_script):
     caplog.set_level(logging.INFO)
     _pipeline(tmp_path / "src", {"teacher": "stopped"})  # the completion gate reads them when it closes
     _pack(tmp_path / "src", tmp_path / "parts", part_bytes=15 * 2**20)
-    assert _slim_parts().main([str(tmp_path / "parts"), str(tmp_path / "slim")]) == 0
+    assert load_script("slim_parts").main([str(tmp_path / "parts"), str(tmp_path / "slim")]) == 0
     assert not (tmp_path / "slim").exists() or not any((tmp_path / "slim").iterdir())
     assert "nothing to drop" in caplog.text
 
 
-def test_refuses_what_would_lose_or_mix_parts(tmp_path, caplog):
-    mod = _slim_parts()
+def test_refuses_what_would_lose_or_mix_parts(tmp_path, caplog, load_script):
+    mod = load_script("slim_parts")
     _pipeline(tmp_path / "src", {"teacher": "done"})
     _pack(tmp_path / "src", tmp_path / "parts", part_bytes=15 * 2**20)
     with pytest.raises(SystemExit):  # in place: the full parts are the only copy of the curves

@@ -1,6 +1,5 @@
 """scripts/step_trace.py on the shipped student: its step lines and the endings it reports."""
 
-import importlib.util
 from pathlib import Path
 
 import pytest
@@ -9,16 +8,9 @@ ROOT = Path(__file__).resolve().parents[1]
 POLICY = ROOT / "policies" / "g1_stones_student_finetuned"
 
 
-def _script():
-    spec = importlib.util.spec_from_file_location("step_trace", ROOT / "scripts" / "step_trace.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_step_lines_and_endings(capsys):
+def test_step_lines_and_endings(capsys, load_script):
     ckpt = sorted(POLICY.glob("model_*.pt"))[-1]
-    assert _script().main([str(ckpt), "--terrain", "flat", "--difficulty", "0.0", "--num-envs", "2",
+    assert load_script("step_trace").main([str(ckpt), "--terrain", "flat", "--difficulty", "0.0", "--num-envs", "2",
                            "--worlds", "1", "--seconds", "0.6", "--every", "0", "--max-time-s", "0.8"]) == 0
     lines = capsys.readouterr().out.splitlines()
     steps = [ln for ln in lines if ln.startswith("world   1 t")]
@@ -31,7 +23,7 @@ def test_step_lines_and_endings(capsys):
     assert all("first drop +0.000 m" in ln and "time limit at 0.8" in ln for ln in endings), endings
 
 
-def test_worlds_outside_the_batch_are_refused():
+def test_worlds_outside_the_batch_are_refused(load_script):
     ckpt = sorted(POLICY.glob("model_*.pt"))[-1]
     with pytest.raises(SystemExit):
-        _script().main([str(ckpt), "--num-envs", "2", "--worlds", "5"])
+        load_script("step_trace").main([str(ckpt), "--num-envs", "2", "--worlds", "5"])
