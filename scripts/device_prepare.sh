@@ -23,6 +23,9 @@ set -euo pipefail
 root=$(git rev-parse --show-toplevel)
 cd "$root"
 force=${FORCE:-}
+# device_stage.sh checks the unpacked site by importing it, torch from this machine's Python
+python -c "import torch" 2> /dev/null \
+  || { echo "torch is not installed here: pip install torch==2.13.0 first (README), then rerun" >&2; exit 2; }
 # docs/, policies/ and runs/ are moved aside while the parts are cut and the carry is counted,
 # and always put back (the EXIT trap): the calls are made with them aside, the commits with them in
 aside=$(mktemp -d "${TMPDIR:-/tmp}/robot_rl_aside.XXXXXX")

@@ -48,7 +48,8 @@ PY
 done
 for extra in .device/w*/site; do cp -r "$extra/." "$stage/site/"; done  # the G1 package without meshes
 python3 -c "import sys; sys.path.insert(0, sys.argv[1]); import warp, rsl_rl, tensordict, gymnasium" "$stage/site" \
-  || { echo "the unpacked site does not import (warp, rsl_rl, tensordict, gymnasium)" >&2; exit 2; }
+  || { echo "the unpacked site does not import (warp, rsl_rl, tensordict, gymnasium); the check imports" \
+       "torch from this machine's Python (a new machine has none: pip install torch==2.13.0 first)" >&2; exit 2; }
 echo "unpacked $(ls "$stage/site" | wc -l) entries, $(du -sh "$stage/site" | cut -f1); compressing (a few minutes)"
 tar -cf - -C "$stage/site" . | xz -T0 -9e > "$stage/site.tar.xz"
 # a bootstrap call carries the tree too: each part gets what the tree leaves of 64 MiB, less a

@@ -1,16 +1,12 @@
 """Step-driven curriculum terms: the finetune's observation-noise ramp, its effect on what the policy
 sees, and its progress surviving a resume."""
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 import torch
 
 from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
 from robot_rl.training.train import resolve_train_cfg, train
 
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 SCAN = slice(-121, None)  # the student's height scan (11 x 11 points) closes its observation
 SCAN_NOISE = 0.1  # numbers page: +/-0.1 m
 
@@ -68,12 +64,10 @@ def test_an_unknown_curriculum_term_names_the_registered_ones():
         ManagerBasedRLEnv(cfg.env, device="cpu")
 
 
-def test_a_resumed_run_continues_the_ramp_where_it_stopped(tmp_path):
+def test_a_resumed_run_continues_the_ramp_where_it_stopped(tmp_path, load_script):
     """Iteration 2 (steps 9..12 of a 20-step ramp) logs the mean scale 0.525 after a resume; a ramp
     restarted from zero would log 0.125 again."""
-    spec = importlib.util.spec_from_file_location("plot_training", SCRIPTS / "plot_training.py")
-    plot = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(plot)
+    plot = load_script("plot_training")
     common = ["env.curriculum.policy_noise.params.ramp_steps=20", "agent.num_steps_per_env=4",
               f"log_root={tmp_path}"]
     run = train(_finetune_cfg(*common, "agent.max_iterations=2"))

@@ -1,17 +1,10 @@
 """scripts/normalizer_drift.py's blend: the moments of two sample sets combined equal those of their union."""
 
-import importlib.util
-from pathlib import Path
-
 import torch
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "normalizer_drift.py"
 
-
-def test_blended_moments_equal_the_moments_of_the_union():
-    spec = importlib.util.spec_from_file_location("normalizer_drift", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+def test_blended_moments_equal_the_moments_of_the_union(load_script):
+    mod = load_script("normalizer_drift")
     g = torch.Generator().manual_seed(0)
     a = 3.0 + 2.0 * torch.randn(500, 4, generator=g, dtype=torch.float64)
     b = -1.0 + 0.5 * torch.randn(300, 4, generator=g, dtype=torch.float64)

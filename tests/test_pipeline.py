@@ -13,7 +13,7 @@ COMMON = ["device=cpu", "env.num_envs=4", "agent.max_iterations=1", "agent.num_s
           "agent.save_interval=1"]
 
 
-def test_pipeline_hands_weights_from_stage_to_stage(tmp_path):
+def test_pipeline_hands_weights_from_stage_to_stage(tmp_path, load_script):
     folder = run_pipeline(PipelineCfg(root=str(tmp_path), common=COMMON))
     manifest = json.loads((folder / "pipeline.json").read_text())
     runs = {s: manifest["stages"][s] for s in ("teacher", "distill", "finetune")}
@@ -42,10 +42,7 @@ def test_pipeline_hands_weights_from_stage_to_stage(tmp_path):
     # a stage's checkpoint finds its pipeline's manifest (evaluate records it per column)
     assert manifest_of(ckpts["finetune"]) == manifest
     # the provenance table of scripts/provenance.py
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("provenance", Path(__file__).parents[1] / "scripts" / "provenance.py")
-    provenance = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(provenance)
+    provenance = load_script("provenance")
     rows = provenance.table(manifest).splitlines()[2:]
     assert [r.split(" | ")[0] for r in rows] == ["| teacher", "| distill", "| finetune"]
     assert all(" | done | 1 | " in r and " | cpu | " in r and " | 4 |" in r for r in rows), rows

@@ -2,29 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 pytest.importorskip("matplotlib")
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "plot_planner.py"
-
-
-def _load_script():
-    spec = importlib.util.spec_from_file_location("plot_planner", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # dataclasses resolve string annotations through sys.modules
-    spec.loader.exec_module(mod)
-    return mod
-
-
 @pytest.fixture(scope="module")
-def plot_planner():
-    return _load_script()
+def plot_planner(load_script):
+    return load_script("plot_planner")
 
 
 def test_figure_and_regulated_energy_on_moderate_course(plot_planner, tmp_path, capsys):

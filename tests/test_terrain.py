@@ -75,7 +75,7 @@ def test_stones_within_ranges(kind):
     _check_difficulty(table, levels)
     assert (table.terrain_type == kind).all()
     d = table.difficulty[:, None]
-    c, h, f = table.box_center_w, table.box_half_size, table.footholds_w
+    h, f = table.box_half_size, table.footholds_w
     stones = slice(1, cfg.num_stones + 1)
     # Stone size: 0.3 x 0.75 x 0.15.
     assert torch.allclose(2 * h[:, stones], torch.tensor([cfg.stone_length, cfg.stone_width, cfg.stone_thickness]))

@@ -245,15 +245,10 @@ def test_a_resumed_run_keeps_its_terrain_levels(tmp_path, caplog):
     assert (later["levels"] >= torch.tensor([3, 1, 4, 2])).all()  # levels never go down
 
 
-def test_an_old_checkpoint_gets_the_logged_levels_back(tmp_path):
+def test_an_old_checkpoint_gets_the_logged_levels_back(tmp_path, load_script):
     """scripts/restore_curriculum_levels.py: a checkpoint without env state gets per-world levels
     whose histogram is the Terrain/level_frac_* the run logged at that iteration."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(
-        "restore_curriculum_levels", Path(__file__).resolve().parents[1] / "scripts" / "restore_curriculum_levels.py")
-    restore = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(restore)
+    restore = load_script("restore_curriculum_levels")
     levels = restore.levels_from_fractions([0.0005, 0.052, 0.459, 0.465, 0.0235], 4096)
     assert levels.numel() == 4096 and torch.bincount(levels).tolist() == [2, 213, 1880, 1905, 96]
     run = train(_cfg(tmp_path, "task=G1-Stones-Teacher", "env.levels.mode=curriculum"))
