@@ -92,6 +92,9 @@ class StepRecord:
     """The planner's own diagnostic ``energy_plus`` (same state, impact-mapped momentum)."""
     foothold: np.ndarray
     """Stance foothold of this step (world) [m]."""
+    landing_gap: float = float("nan")
+    """Distance (x, z) from the tracked swing foot to this step's foothold at the landing that began
+    the step, before the foot is placed on it [m] (nan for step 0, which starts standing)."""
 
 
 @dataclass
@@ -157,6 +160,7 @@ def simulate(
     t_grid = 0.0  # next control tick
     yd_prev: torch.Tensor | None = None
     t_prev = 0.0
+    landing_gap = float("nan")  # of the landing the next recorded step begins with
     max_updates = 2 * int(math.ceil((num_steps + 1) * cfg.t_max / dt)) + 100
     for _ in range(max_updates):
         side = int(planner.stance_side[0])
@@ -186,6 +190,7 @@ def simulate(
                     E_plus=(Lp / z) ** 2 - cfg.g / z * p**2,
                     E_plus_planner=float(out.energy_plus[0]),
                     foothold=out.stance_foothold_w[0].numpy().copy(),
+                    landing_gap=landing_gap,
                 )
             )
         rec["t"].append(t)
@@ -219,6 +224,7 @@ def simulate(
         if t_next >= t_end - 1e-9:
             # the step ends on the next update: land exactly on the planned foothold
             target = out.next_foothold_w[0]
+            landing_gap = float(torch.linalg.vector_norm(swing[[0, 2]] - target[[0, 2]]))
             swing = torch.stack((target[0], st[1] + out.swing_target[0, 1], target[2]))
         feet[1 - side] = swing
         t = t_next

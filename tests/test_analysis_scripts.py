@@ -38,7 +38,8 @@ def test_reward_by_step_splits_the_planner_steps(capsys, load_script):
     assert 4 <= steps <= 20  # 2 s of 0.2-0.5 s steps in 2 worlds
     clf = next(ln for ln in lines if ln.split()[:1] == ["clf"])
     # the CLF term pays at most its weight (10) per second
-    assert all(0.0 <= float(v) <= 10.0 for v in clf.split()[1:] if v != "nan")
+    paid = [float(v) for v in clf.split()[1:] if v != "nan"]
+    assert paid and all(0.0 <= v <= 10.0 for v in paid)
     with pytest.raises(SystemExit):  # no planner, no steps to split by
         load_script("reward_by_step").main([str(BASELINE), "--num-envs", "1", "--seconds", "0.1"])
 

@@ -65,8 +65,9 @@ def test_a_distillation_task_is_timed_with_its_own_learner(load_script):
 def test_each_variant_reports_where_its_iteration_went(rows):
     """The section breakdown covers the iteration: one env step per rollout step, every part of the
     env step timed, and the parts add up to their parents (on the CPU, wall time)."""
+    # counted by the timed env step itself, not derived from the config's rollout length
+    assert [r["sections_ms"]["env_steps"] for r in rows] == [24, 8]
     s = rows[1]["sections_ms"]
-    assert s["env_steps"] == 8
     for key in ("act", "process_env_step", "compute_returns", "update", "env_step/physics",
                 "env_step/post_physics", "env_step/observations", "env_step/action"):
         assert s[key] > 0, key

@@ -78,6 +78,55 @@ def test_no_host_sync_per_env_step():
         assert bool(capture_breakers(rollout)) == expect_syncs, cls
 
 
+def _with_5x_state(logger):
+    """The 5.x Logger's episode state, fresh (6.x's Logger has none; robot_rl's 5.x path keeps it)."""
+    from collections import deque
+
+    logger.cur_reward_sum = torch.zeros(NUM_ENVS)
+    logger.cur_episode_length = torch.zeros(NUM_ENVS)
+    logger.rewbuffer, logger.lenbuffer, logger.ep_extras = deque(maxlen=1000), deque(maxlen=1000), []
+    return logger
+
+
+def test_the_5x_bookkeeping_finds_the_episodes_counted_by_hand():
+    """robot_rl's own 5.x path (``_process_env_step_5x`` + ``flush``) under whichever rsl-rl is
+    installed, against the finished episodes counted world by world in plain Python, in rsl-rl's
+    order (step by step, worlds in order within a step)."""
+    steps = list(_steps(30, seed=1))
+    logger = _with_5x_state(_logger(DeviceEpisodeLogger))
+    returns, lengths = [], []
+    running, length = [0.0] * NUM_ENVS, [0] * NUM_ENVS
+    for rewards, dones in steps:
+        logger._process_env_step_5x(rewards, dones, {"log": {"x": 1.0}})
+        for i in range(NUM_ENVS):
+            running[i] += float(rewards[i])
+            length[i] += 1
+            if dones[i]:
+                returns.append(running[i])
+                lengths.append(length[i])
+                running[i], length[i] = 0.0, 0
+    assert len(logger.rewbuffer) == 0  # nothing is read back before the iteration's flush
+    logger.flush()
+    assert len(returns) > 40 and list(logger.lenbuffer) == lengths
+    assert list(logger.rewbuffer) == pytest.approx(returns, abs=1e-5)
+    assert logger.cur_reward_sum.tolist() == pytest.approx(running, abs=1e-5)
+    assert logger.cur_episode_length.tolist() == length and len(logger.ep_extras) == 30
+
+
+def test_the_5x_steps_read_nothing_back_and_the_flush_does():
+    """The detector's positive control on this logger: the per-step path is sync-free, the flush (once
+    per iteration) is the one host read."""
+    logger = _with_5x_state(_logger(DeviceEpisodeLogger))
+    steps = list(_steps(5))
+
+    def rollout():
+        for rewards, dones in steps:
+            logger._process_env_step_5x(rewards, dones, {"log": {}})
+
+    assert capture_breakers(rollout) == {}
+    assert capture_breakers(logger.flush)
+
+
 class _Writer:
     """Records ``add_scalar`` as tensorboard's SummaryWriter would receive it."""
 

@@ -101,10 +101,11 @@ def test_planner_masked_reset_equals_indexed_reset():
 
 
 def test_graph_sections_make_no_host_copies(env):
-    """What a CUDA graph capture refuses, looked for on the CPU: an ``index_put_`` whose value is a
-    0-dim tensor (a Python scalar, which PyTorch creates on the host and copies to the GPU), a
-    ``nonzero`` or an ``.item()`` (host syncs). The H100 run of 2026-12-13 lost its masked-reset graph
-    to such a scalar write (4 ms of eager resets per step)."""
+    """What a CUDA graph capture refuses, looked for on the CPU (``op_count._breaks_capture``): e.g. an
+    ``index_put_`` whose value is a 0-dim tensor (a Python scalar, which PyTorch creates on the host
+    and copies to the GPU), a boolean-mask index, a ``nonzero`` or an ``.item()`` (host syncs). The
+    H100 run of 2026-12-13 lost its masked-reset graph to such a scalar write (4 ms of eager resets
+    per step)."""
     from robot_rl.utils.op_count import capture_breakers
 
     env.reset()

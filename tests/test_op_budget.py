@@ -11,7 +11,7 @@ import torch
 
 from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
 from robot_rl.envs.tasks import task_cfg_factory
-from robot_rl.utils.op_count import count_ops, step_sections
+from robot_rl.utils.op_count import capture_breakers, count_ops, step_sections
 
 BUDGETS = {"planner": 850, "post_physics": 1050, "observations": 200, "masked_resets": 250}
 """Operations per call, teacher task (planner, CLF rewards, three observation groups)."""
@@ -51,3 +51,53 @@ def test_op_counter_counts_kernels_not_views():
     x = torch.ones(4, 3)
     ops = count_ops(lambda: (x.view(12) * 2 + 1).sum())
     assert dict(ops) == {"mul": 1, "add": 1, "sum": 1}
+
+
+def _mask_write(x, mask):
+    y = x.clone()
+    y[mask] = x[mask] * 2
+
+
+_X, _MASK, _REPEATS = torch.arange(6.0), torch.arange(6) % 2 == 0, torch.tensor([1, 0, 2, 1, 0, 1])
+
+HOST_SYNCS = {
+    "nonzero": lambda: _MASK.nonzero(),
+    "mask index": lambda: _X[_MASK],
+    "mask write": lambda: _mask_write(_X, _MASK),
+    "masked_select": lambda: _X.masked_select(_MASK),
+    "unique": lambda: torch.unique(_REPEATS),
+    "repeat_interleave": lambda: _X.repeat_interleave(_REPEATS),
+    "item": lambda: _X.sum().item(),
+    "if on a tensor": lambda: 1 if _MASK.any() else 0,
+    "scalar write": lambda: _X.clone().index_put_((torch.tensor([1]),), torch.tensor(3.0)),
+    "tolist": lambda: _X.tolist(),
+    "numpy": lambda: _X.numpy(),
+    "cpu": lambda: _X.cpu(),
+}
+"""Each would stop a CUDA-graph capture or wait for the GPU: the detector must flag every one."""
+
+GRAPH_SAFE = {
+    "where": lambda: torch.where(_MASK, _X, 0.0),
+    "masked_fill_": lambda: _X.clone().masked_fill_(_MASK, 0.0),
+    "index by long tensor": lambda: _X[torch.tensor([0, 2])],
+    "repeat_interleave with output_size": lambda: _X.repeat_interleave(_REPEATS, output_size=5),
+    "arithmetic and reductions": lambda: (_X * 2 + 1).sum(),
+}
+"""Their sync-free counterparts: the detector must pass them."""
+
+
+@pytest.mark.parametrize("case", sorted(HOST_SYNCS))
+def test_capture_breakers_flags_each_host_sync(case):
+    assert sum(capture_breakers(HOST_SYNCS[case]).values()) >= 1, case
+
+
+@pytest.mark.parametrize("case", sorted(GRAPH_SAFE))
+def test_capture_breakers_passes_sync_free_code(case):
+    assert capture_breakers(GRAPH_SAFE[case]) == {}, case
+
+
+def test_capture_breakers_puts_the_tensor_methods_back():
+    methods = {m: getattr(torch.Tensor, m) for m in ("tolist", "numpy", "cpu")}
+    capture_breakers(lambda: _X.tolist())
+    assert {m: getattr(torch.Tensor, m) for m in methods} == methods
+    assert capture_breakers(lambda: None) == {} and _X.tolist()[1] == 1.0

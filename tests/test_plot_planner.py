@@ -45,12 +45,16 @@ def test_figure_and_regulated_energy_on_moderate_course(plot_planner, tmp_path, 
     # post-impact orbital energy of every step (the first one starts from rest) close to E* = 0.6
     E = rec.energies
     assert len(E) == 8
-    assert np.all(np.abs(E - 0.6) < 0.1), E
+    assert np.all(np.abs(E - 0.6) < 0.03), E  # a saturated u_des overshoots by up to ~0.1 (above)
+    u_at_impacts = rec.u_des[rec.foot_switch][1:]  # the first switch is the standing start
+    assert len(u_at_impacts) == 8 and np.all(np.abs(u_at_impacts) < rec.u_max - 1e-6), u_at_impacts
     # the point-mass measurement agrees with the planner's own diagnostic (same state, impact map)
     np.testing.assert_allclose(E, [s.E_plus_planner for s in rec.steps[1:]], atol=1e-6)
 
-    # the feet land on the planned footholds (x, z), the CoM behind the new stance foot
+    # the swing reference, tracked, brings the foot to the planned foothold (x, z) by the end of the
+    # step (the script then places it there), and the CoM is behind the new stance foot
     for s in rec.steps[1:]:
+        assert s.landing_gap < 1e-3, (s.k, s.landing_gap)
         i = np.flatnonzero(rec.foot_switch)[s.k]
         np.testing.assert_allclose(rec.stance_w[i, [0, 2]], s.foothold[[0, 2]], atol=1e-9)
         assert s.p_plus < 0

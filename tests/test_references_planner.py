@@ -153,7 +153,7 @@ def test_point_mass_walks_course_with_regulated_energy(n_envs, dtype):
             assert a.T_s - 1e-5 <= b.t - a.t < a.T_s + 0.005 + 1e-5
         for s in sj:
             assert s.p_plus < 0  # CoM behind the new stance foot after impact
-            assert abs(s.landing_err[0]) < 0.01 and abs(s.landing_err[2]) < 0.01  # lands on the stone
+            assert abs(s.landing_err[0]) < 3e-3 and abs(s.landing_err[2]) < 3e-3  # lands on the stone
 
 
 def test_lateral_step_width_and_recentring():

@@ -83,7 +83,9 @@ def test_evaluate_writes_the_table_with_all_rows(run_dir, tmp_path):
     assert data["rows"] == ROWS and data["columns"] == ["baseline"]
     for detail in data["details"]:
         assert sum(detail["outcomes"].values()) == detail["num_envs"] == 2  # one ending per world
-        assert 0.0 <= detail["success_rate"] <= 1.0
+        # success is the completed course as the first ending; a one-iteration policy falls first
+        assert detail["success_rate"] == detail["outcomes"].get("course_completed", 0) / 2 == 0.0
+        assert detail["successes"] == 0 and set(detail["outcomes"]) - {"time_out"}, detail["outcomes"]
     assert not res["plots"]  # no planner in this task: no tracking plot
     # provenance: which checkpoint and iteration made the column, where the evaluation ran
     prov = data["settings"]["provenance"]["baseline"]

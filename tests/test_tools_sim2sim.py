@@ -82,7 +82,7 @@ def test_rollout_with_pushes_writes_report_and_recording(export_dir, tmp_path):
     report = sim2sim(export_dir, tmp_path, cfg, course)
     assert report.sim_time_s == pytest.approx(3.0, abs=0.03) or report.completed
     assert len(report.pushes) >= 2 and all(abs(np.linalg.norm(p["force"]) - 100.0) < 1e-2 for p in report.pushes)
-    assert report.falls_by_cause == {} or sum(report.falls_by_cause.values()) == len(report.falls)
+    assert sum(report.falls_by_cause.values()) == len(report.falls)
     assert sum(report.falls_by_segment.values()) == len(report.falls)
     assert set(report.falls_by_segment) <= {"start", "flat:0.5", "up_stairs:1.0"}
     saved = json.loads((tmp_path / "sim2sim.json").read_text())
