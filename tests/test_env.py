@@ -95,8 +95,17 @@ def test_vecenv_returns_tensordict(env):
     vec = RslRlVecEnv(env)
     td = vec.get_observations()
     assert set(td.keys()) == {"policy", "critic"} and td.batch_size == torch.Size([4])
-    obs, rew, done, extras = vec.step(torch.zeros(4, 21))
+    # the env's values, but copies: rsl-rl keeps the observation an action was sampled from across
+    # the step, which overwrites the env's static buffers
+    buffers = env.get_observations()
+    for k in td.keys():
+        assert torch.equal(td[k], buffers[k]) and td[k].data_ptr() != buffers[k].data_ptr(), k
+    before = td.clone()
+    obs, rew, done, extras = vec.step(torch.rand(4, 21) * 2 - 1)
     assert done.dtype == torch.long
+    assert all(torch.equal(td[k], before[k]) for k in td.keys())  # untouched by the step
+    assert not torch.equal(obs["policy"], before["policy"])  # the step's own observation
+    assert torch.equal(obs["policy"], env.get_observations()["policy"])
 
 
 def test_unknown_term_names_are_errors_listing_valid_terms():

@@ -207,7 +207,9 @@ def test_an_explicit_commit_wins_over_the_trees_git_state(monkeypatch):
     assert provenance("cpu") == {"device": "cpu", "commit": "abc1234"}
     monkeypatch.delenv("ROBOT_RL_COMMIT")
     commit = provenance("cpu")["commit"]
-    assert commit is None or commit != "abc1234" and len(commit.split("+")[0]) >= 7
+    if not (Path(__file__).parents[1] / ".git").exists():
+        pytest.skip("not a git checkout: no commit to read")
+    assert commit is not None and commit != "abc1234" and len(commit.split("+")[0]) >= 7
 
 
 def test_a_continued_ablation_keeps_its_planner_in_the_stages_it_starts_again(tmp_path):

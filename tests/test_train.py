@@ -28,7 +28,8 @@ def test_two_ppo_iterations_write_config_and_checkpoints(tmp_path):
     ckpt = latest_checkpoint(run)
     assert ckpt is not None and ckpt.name == "model_1.pt"
     state = torch.load(ckpt, weights_only=False)
-    assert "actor_state_dict" in state or any("actor" in k for k in state)
+    assert {"actor_state_dict", "critic_state_dict", "optimizer_state_dict", "iter", "infos"} <= set(state)
+    assert state["iter"] == 1 and "env_state" in state["infos"]  # resumable: the curriculum state is kept
     assert not list(run.glob(".*.tmp")), "atomic save left a temporary file"
 
 
