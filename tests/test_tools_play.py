@@ -8,7 +8,7 @@ from robot_rl.envs.manager_based_env import ManagerBasedRLEnv
 from robot_rl.envs.tasks import task_cfg_factory
 from robot_rl.tools.loading import evaluation_env_cfg
 from robot_rl.tools.play import EnvLogger, play
-from robot_rl.tools.rerun_log import RerunScene, mat_to_quat_xyzw, recorded_entities
+from robot_rl.tools.rerun_log import RerunScene, mat_to_quat_xyzw, recorded_entities, recorded_points
 from robot_rl.training.train import resolve_train_cfg, train
 
 
@@ -56,6 +56,27 @@ def test_reference_entities_when_the_env_has_a_planner(tmp_path):
     for name in ("/world_0/com/reference", "/world_1/reference/next_foothold", "/plots/world_0/T_s",
                  "/plots/world_1/V", "/plots/world_0/com_x/desired", "/plots/world_0/swing_x/actual"):
         assert name in entities, name
+
+
+def test_logged_positions_are_the_simulators(tmp_path):
+    """What the recording shows is where the simulated robot is: the CoM logged for each world is the
+    env's, after some steps of a random policy (so the worlds differ)."""
+    cfg = evaluation_env_cfg(task_cfg_factory("G1-Flat-Baseline")(), 2)
+    env = ManagerBasedRLEnv(cfg, device="cpu")
+    env.reset()
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        env.step(torch.rand(2, env.num_actions, generator=gen) * 2 - 1)
+    scene = RerunScene("test", tmp_path / "pos.rrd")
+    logger = EnvLogger(env, scene, num_worlds=2, world_spacing=2.0)
+    scene.set_time(0.0, 0)
+    logger.log_frame()
+    scene.close()
+    com = env.robot.com_pos_w.numpy()
+    assert not np.allclose(com[0], com[1])
+    for w in (0, 1):
+        (logged,) = recorded_points(tmp_path / "pos.rrd", f"/world_{w}/com/actual")
+        np.testing.assert_allclose(logged[0], com[w], atol=1e-6)
 
 
 def test_rotation_to_quaternion_matches_mujoco_convention():

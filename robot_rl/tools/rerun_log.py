@@ -184,3 +184,21 @@ def recorded_entities(path: str | Path) -> set[str]:
     from rerun.chunk import RrdReader
 
     return {chunk.entity_path for chunk in RrdReader(str(path)).stream()}
+
+
+def recorded_points(path: str | Path, entity: str) -> list[np.ndarray]:
+    """The ``Points3D`` positions logged to ``entity`` in an ``.rrd`` file, one [P, 3] array per
+    logged row in file order (empty if the entity has none)."""
+    from rerun.chunk import RrdReader
+
+    rows: list[np.ndarray] = []
+    for chunk in RrdReader(str(path)).stream():
+        if chunk.entity_path != entity:
+            continue
+        batch = chunk.to_record_batch()
+        if "Points3D:positions" not in batch.schema.names:
+            continue
+        for row in batch.column("Points3D:positions").to_pylist():
+            if row is not None:
+                rows.append(np.asarray(row, dtype=np.float64).reshape(-1, 3))
+    return rows
