@@ -24,11 +24,11 @@ import argparse
 import io
 import json
 import logging
-import os
 import sys
 import tarfile
-import tempfile
 from pathlib import Path, PurePosixPath
+
+from robot_rl.utils.files import atomic_write
 
 log = logging.getLogger("slim_parts")
 
@@ -93,18 +93,11 @@ def part_names(count: int) -> list[str]:
 
 
 def write_parts(data: bytes, folder: Path) -> list[Path]:
-    """``data`` in 15 MB parts under ``folder``, each written to a temporary file and renamed, so an
+    """``data`` in 15 MB parts under ``folder``, each written atomically (``atomic_write``), so an
     interrupted run leaves no truncated part behind."""
-    folder.mkdir(parents=True, exist_ok=True)
     chunks = [data[i:i + PART_BYTES] for i in range(0, len(data), PART_BYTES)] or [b""]
-    written = []
-    for name, chunk in zip(part_names(len(chunks)), chunks):
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}.")
-        with os.fdopen(fd, "wb") as f:
-            f.write(chunk)
-        os.replace(tmp, folder / name)
-        written.append(folder / name)
-    return written
+    return [atomic_write(folder / name, lambda f, c=chunk: f.write(c))
+            for name, chunk in zip(part_names(len(chunks)), chunks)]
 
 
 def main(argv: list[str] | None = None) -> int:
