@@ -215,6 +215,8 @@ elif [ "$PHASE" = start ]; then
   fi
   else best=$(cat "$ENV_VARIANT_FILE" 2>/dev/null || true); fi  # an earlier bench call's pick, on a warm machine
   [ -n "${SKIP_TRAIN:-}" ] && { cp $W/gpu_check.log "$OUT/" 2>/dev/null; return_warp_cache; exit 0; }
+  # the teacher's max_time_s counts its env build and warp's first compile (~76 s without a carried
+  # cache) too; 75 s are left for the pipeline's bookkeeping and the packing
   train_s=$(( $(left) - 75 ))
   echo "teacher: $train_s s"
   python -m robot_rl pipeline root=$PL_ROOT variant=$VARIANT env.num_envs=$NUM_ENVS $best ${EXTRA_OVERRIDES:-} \

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 from robot_rl.training.pipeline import STAGES
+from robot_rl.training.stage_sessions import summarize
 
 
 def table(manifest: dict) -> str:
@@ -24,16 +25,15 @@ def table(manifest: dict) -> str:
         entry = manifest["stages"].get(stage)
         if entry is None:
             continue
-        sessions = entry.get("sessions", [])
-
-        def distinct(key):
-            return ", ".join(dict.fromkeys(str(s.get(key)) for s in sessions)) or "-"
-
-        wall = sum(s["wall_s"] for s in sessions)
-        dates = sorted(s["started"][:10] for s in sessions)
+        summary = summarize(entry)
+        dates = summary["dates"]
         date = (dates[0] if dates[0] == dates[-1] else f"{dates[0]} .. {dates[-1]}") if dates else "-"
-        rows.append(f"| {stage} | {entry['status']} | {entry.get('iterations', 0)} | {wall:.0f} | "
-                    f"{distinct('device')} | {distinct('commit')} | {date} | {distinct('num_envs')} |")
+        wall = f"{summary['wall_s']:.0f}"
+        if summary["unrecorded_iterations"]:  # a killed call's iterations: their time is not known
+            wall += f" + unrecorded ({summary['unrecorded_iterations']} iterations)"
+        rows.append(f"| {stage} | {entry['status']} | {entry.get('iterations', 0)} | {wall} | "
+                    f"{', '.join(summary['cards']) or '-'} | {', '.join(summary['commits']) or '-'} | {date} | "
+                    f"{', '.join(summary['num_envs']) or '-'} |")
     return "\n".join(rows) + "\n"
 
 

@@ -65,6 +65,25 @@ def test_killed_stage_resumes_from_its_last_checkpoint(tmp_path):
     assert latest_checkpoint(run_dir).name == "model_2.pt" and before.name == "model_0.pt"
 
 
+def test_iterations_of_a_call_killed_before_it_recorded_get_a_session_of_their_own(tmp_path, load_script):
+    """A call killed at its time limit leaves checkpoints but no session record; the next session
+    must start its range at its checkpoint, not claim the killed call's iterations (and wall time)."""
+    from robot_rl.training.train import resolve_train_cfg, train
+
+    common = [c for c in COMMON if not c.startswith("agent.max_iterations")] + ["agent.max_iterations=50"]
+    folder = run_pipeline(PipelineCfg(root=str(tmp_path), common=common, stage_overrides={"teacher": ["max_time_s=0"]}))
+    run_dir = json.loads((folder / "pipeline.json").read_text())["stages"]["teacher"]["run_dir"]
+    # the killed call: it trained the teacher on (iterations 1 and 2) and died before recording them
+    train(resolve_train_cfg([], [f"resume={run_dir}", "agent.max_iterations=3", "device=cpu"]))
+    run_pipeline(PipelineCfg(resume=str(folder), common=common, stage_overrides={"teacher": ["max_time_s=0"]}))
+    teacher = json.loads((folder / "pipeline.json").read_text())["stages"]["teacher"]
+    assert [s["iterations"] for s in teacher["sessions"]] == [[0, 1], [1, 3], [3, 4]]
+    assert "unrecorded" in teacher["sessions"][1] and "wall_s" not in teacher["sessions"][1]
+    assert teacher["iterations"] == 4
+    row = load_script("provenance").table({"stages": {"teacher": teacher}}).splitlines()[2]
+    assert " | 4 | " in row and "+ unrecorded (2 iterations)" in row and " | cpu | " in row, row
+
+
 def test_time_budgets_stop_or_close_a_stage(tmp_path):
     """``max_time_s`` stops a stage resumably (the pipeline halts); ``budget_s`` closes it and moves on."""
     common = [c for c in COMMON if not c.startswith("agent.max_iterations")] + ["agent.max_iterations=50"]

@@ -47,6 +47,18 @@ def test_columns_in_the_papers_order_with_its_figures_and_the_training_each_got(
     assert "64 worlds per case on Card X, commit abc1234" in fixed_t
 
 
+def test_a_stage_with_iterations_of_a_killed_call_says_their_time_is_unknown(tmp_path, capsys):
+    from robot_rl.training.stage_sessions import unrecorded_session
+
+    killed = _pipeline(1000, 3000)
+    killed["pipeline_stages"]["teacher"]["sessions"].insert(0, unrecorded_session(0, 400))
+    proposed = _results(tmp_path / "p.json", "proposed", RATES, killed)
+    main([f"proposed={proposed}"])
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("- **proposed**"))
+    # the recorded session's card and time, the killed call's iterations named apart
+    assert "teacher 1000 iterations (Card X; c0ffee0; 2026-12-13; 100 s + 400 iterations of unrecorded time)" in line
+
+
 def test_a_plain_run_and_an_iteration_override(tmp_path, capsys):
     proposed = _results(tmp_path / "p.json", "proposed", RATES, _pipeline(1000, 3000))
     plain = {"checkpoint": "runs/baseline_stones/model_1999.pt", "iteration": 1999, "pipeline_stages": None}

@@ -43,6 +43,27 @@ def test_resume_continues_in_the_same_run_to_max_iterations(tmp_path):
     assert (a, b) == (1, 3)
 
 
+def test_the_time_budget_counts_the_setup_before_learning(tmp_path, monkeypatch):
+    """``max_time_s`` is the invocation's budget: a setup (env build, first kernel compile) that spends
+    it leaves one saved iteration, where a budget counted from the first iteration would train all."""
+    import robot_rl.training.train as train_mod
+
+    clock = {"offset": 0.0}
+    monkeypatch.setattr(train_mod, "_clock", lambda: 1000.0 + clock["offset"])
+    real_build = train_mod.build_runner
+
+    def slow_build(*args, **kwargs):  # a 100 s setup on the budget's clock
+        runner = real_build(*args, **kwargs)
+        clock["offset"] += 100.0
+        return runner
+
+    monkeypatch.setattr(train_mod, "build_runner", slow_build)
+    run = train(_cfg(tmp_path, "agent.max_iterations=3", "max_time_s=60"))
+    assert latest_checkpoint(run).name == "model_0.pt"
+    run = train(_cfg(tmp_path / "roomy", "agent.max_iterations=3", "max_time_s=160"))  # control
+    assert latest_checkpoint(run).name == "model_2.pt"
+
+
 def test_missing_checkpoint_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no model_<iteration>.pt"):
         resolve_checkpoint(tmp_path)

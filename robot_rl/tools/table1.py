@@ -21,6 +21,7 @@ from typing import Sequence
 
 from robot_rl.config import ConfigError
 from robot_rl.tools.results_file import read_results_column
+from robot_rl.training.stage_sessions import summarize
 from robot_rl.utils.files import atomic_write_text
 
 COLUMNS = ("baseline", "no_momentum", "fixed_T", "proposed")
@@ -60,13 +61,11 @@ class Column:
 
 
 def _stage_phrase(stage: str, entry: dict) -> str:
-    sessions = entry.get("sessions") or []
-    cards = sorted({s.get("device", "?") for s in sessions})
-    commits = list(dict.fromkeys(s.get("commit", "?") for s in sessions))
-    dates = sorted({str(s.get("started", ""))[:10] for s in sessions if s.get("started")})
-    wall = sum(float(s.get("wall_s", 0.0)) for s in sessions)
-    return (f"{stage} {entry.get('iterations', '?')} iterations ({', '.join(cards) or '?'}; "
-            f"{', '.join(commits) or '?'}; {', '.join(dates) or '?'}; {wall:.0f} s)")
+    summary = summarize(entry)
+    unrecorded = summary["unrecorded_iterations"]
+    wall = f"{summary['wall_s']:.0f} s" + (f" + {unrecorded} iterations of unrecorded time" if unrecorded else "")
+    return (f"{stage} {entry.get('iterations', '?')} iterations ({', '.join(sorted(summary['cards'])) or '?'}; "
+            f"{', '.join(summary['commits']) or '?'}; {', '.join(summary['dates']) or '?'}; {wall})")
 
 
 def read_column(name: str, spec: str) -> Column:

@@ -29,6 +29,7 @@ from robot_rl.config import ConfigError
 from robot_rl.sim import resolve_device
 from robot_rl.training.checkpoints import checkpoint_iteration, latest_checkpoint, save_ppo_start_state
 from robot_rl.training.curves import COURSE_COMPLETED_TAG, recent_mean
+from robot_rl.training.stage_sessions import unrecorded_session
 from robot_rl.training.train import TrainCfg, resolve_train_cfg, train
 from robot_rl.utils.files import atomic_write_text
 
@@ -86,11 +87,11 @@ class PipelineCfg:
     """Per-stage overrides, keyed by 'teacher', 'distill', 'finetune'."""
 
     stage_budget_s: dict[str, float] = field(default_factory=dict)
-    """Wall-clock budget [s] per stage for this invocation (CLI ``teacher.budget_s=600``): when it is
-    spent the stage is closed at the iteration it reached and the next stage starts from there. A
-    budget <= 0 closes a stage that already has a checkpoint as it is (one without runs one
-    iteration). A stage stopped by a plain ``max_time_s`` override instead stays open, and the
-    pipeline stops there."""
+    """Wall-clock budget [s] per stage for this invocation (CLI ``teacher.budget_s=600``), its env
+    build and first kernel compile included (``TrainCfg.max_time_s``): when it is spent the stage is
+    closed at the iteration it reached and the next stage starts from there. A budget <= 0 closes a
+    stage that already has a checkpoint as it is (one without runs one iteration). A stage stopped
+    by a plain ``max_time_s`` override instead stays open, and the pipeline stops there."""
 
     stage_min_completion: dict[str, float] = field(default_factory=dict)
     """Course completion a stage must have reached before a budget may close it (CLI
@@ -182,6 +183,17 @@ def _record_final(entry: dict, run_dir: str | os.PathLike) -> int:
     reached = checkpoint_iteration(final) + 1
     entry.update(run_dir=str(run_dir), final_checkpoint=str(final), iterations=reached)
     return reached
+
+
+def _record_unrecorded(entry: dict, stage: str, recorded: int, found: int) -> int:
+    """Account for iterations that the stage's run folder holds beyond its manifest (a call killed
+    at its time limit; a ``train resume=`` outside the pipeline), so that the next session's range
+    starts where its checkpoint does. Returns ``found``."""
+    log.warning("stage %s: its run folder holds iterations %d-%d, which no recorded session trained "
+                "(an invocation ended without recording them); recorded as an unrecorded session",
+                stage, recorded, found - 1)
+    entry.setdefault("sessions", []).append(unrecorded_session(recorded, found))
+    return found
 
 
 def provenance(device: str) -> dict:
@@ -365,6 +377,8 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
         manifest.save()
         log.info("=== stage %s: task %s, %d iterations ===", stage, stage_cfg.task, stage_cfg.agent.max_iterations)
         from_iteration, started, t0 = entry.get("iterations", 0), time.strftime("%Y-%m-%d %H:%M:%S"), time.monotonic()
+        if own_checkpoint is not None and checkpoint_iteration(own_checkpoint) + 1 > from_iteration:
+            from_iteration = _record_unrecorded(entry, stage, from_iteration, checkpoint_iteration(own_checkpoint) + 1)
         where = provenance(stage_cfg.device)  # the code that runs: taken before it runs, not after
         run_dir = train(stage_cfg, on_run_dir=lambda d, e=entry: (e.__setitem__("run_dir", str(d)), manifest.save()))
         reached = _record_final(entry, run_dir)

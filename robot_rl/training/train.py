@@ -62,8 +62,10 @@ class TrainCfg:
     """Checkpoint whose weights start a new run (no optimiser state, iteration 0)."""
 
     max_time_s: float | None = None
-    """Wall-clock budget [s] of this invocation: learning stops after the iteration that spends it,
-    a checkpoint is written and ``resume=<run folder>`` continues. None: run to ``agent.max_iterations``."""
+    """Wall-clock budget [s] of this invocation, counted from the call of ``train`` so that it
+    covers the env build and warp's first kernel compile (~76 s on a fresh GPU machine) as well as
+    learning: learning stops after the iteration that spends it, a checkpoint is written and
+    ``resume=<run folder>`` continues. None: run to ``agent.max_iterations``."""
 
     env: EnvCfg = field(default_factory=EnvCfg)
     """Environment settings (defaults come from the task)."""
@@ -204,6 +206,7 @@ def train(cfg: TrainCfg, on_run_dir=None) -> Path | None:
     ``on_run_dir(path)`` is called as soon as the run folder exists (the pipeline records it so
     that a run killed mid-way can be resumed).
     """
+    invoked = _clock()  # max_time_s counts from here, setup included
     ranks = configure_for_rank(cfg)
     if ranks.distributed:
         torch.cuda.set_device(ranks.local_rank)
@@ -253,7 +256,10 @@ def train(cfg: TrainCfg, on_run_dir=None) -> Path | None:
         return run_dir
     t0 = time.time()
     if cfg.max_time_s is not None:
-        _stop_after(runner, cfg.max_time_s, distributed=ranks.distributed)
+        setup_s = _clock() - invoked
+        log.info("setup (env build, kernel compile, checkpoint load) took %.1f s of the %.0f s budget",
+                 setup_s, cfg.max_time_s)
+        _stop_after(runner, invoked + cfg.max_time_s, distributed=ranks.distributed)
     try:
         runner.learn(remaining, init_at_random_ep_len=cfg.agent.init_at_random_ep_len and not cfg.resume)
     except TimeBudgetSpent:
@@ -277,19 +283,25 @@ class TimeBudgetSpent(Exception):
     """Raised inside the learning loop, after an iteration is logged, when ``max_time_s`` is spent."""
 
 
-def _stop_after(runner, seconds: float, distributed: bool) -> None:
-    """Make the runner stop after the first iteration that ends past ``seconds`` from now.
+def _clock() -> float:
+    """Monotonic seconds; one name for the budget's clock (tests move it forward)."""
+    return time.monotonic()
+
+
+def _stop_after(runner, deadline: float, distributed: bool) -> None:
+    """Make the runner stop after the first iteration that ends past ``deadline`` (``_clock`` seconds).
+
+    A deadline already past when learning starts still lets one iteration run and be saved.
 
     The check sits after rsl-rl's per-iteration log call, so the iteration's update and log are
     complete and ``current_learning_iteration`` names it. Under torchrun the ranks agree (max of
     their flags) so that none is left waiting in a collective.
     """
-    deadline = time.monotonic() + seconds
     log_iteration = runner.logger.log
 
     def log_then_check(*args, **kwargs):
         log_iteration(*args, **kwargs)
-        spent = time.monotonic() >= deadline
+        spent = _clock() >= deadline
         if distributed:
             flag = torch.tensor([float(spent)], device=runner.device)
             torch.distributed.all_reduce(flag, op=torch.distributed.ReduceOp.MAX)
