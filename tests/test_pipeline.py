@@ -82,6 +82,11 @@ def test_iterations_of_a_call_killed_before_it_recorded_get_a_session_of_their_o
     assert teacher["iterations"] == 4
     row = load_script("provenance").table({"stages": {"teacher": teacher}}).splitlines()[2]
     assert " | 4 | " in row and "+ unrecorded (2 iterations)" in row and " | cpu | " in row, row
+    # the other way round: the last checkpoint gone, the next session starts where the one left does
+    (Path(run_dir) / "model_3.pt").unlink()
+    run_pipeline(PipelineCfg(resume=str(folder), common=common, stage_overrides={"teacher": ["max_time_s=0"]}))
+    teacher = json.loads((folder / "pipeline.json").read_text())["stages"]["teacher"]
+    assert [s["iterations"] for s in teacher["sessions"]][-1] == [3, 4]
 
 
 def test_time_budgets_stop_or_close_a_stage(tmp_path):

@@ -185,15 +185,14 @@ def _record_final(entry: dict, run_dir: str | os.PathLike) -> int:
     return reached
 
 
-def _record_unrecorded(entry: dict, stage: str, recorded: int, found: int) -> int:
+def _record_unrecorded(entry: dict, stage: str, recorded: int, found: int) -> None:
     """Account for iterations that the stage's run folder holds beyond its manifest (a call killed
-    at its time limit; a ``train resume=`` outside the pipeline), so that the next session's range
-    starts where its checkpoint does. Returns ``found``."""
+    at its time limit; a ``train resume=`` outside the pipeline) with a session of their own, so
+    that the sessions' ranges still add up to the stage's iterations."""
     log.warning("stage %s: its run folder holds iterations %d-%d, which no recorded session trained "
                 "(an invocation ended without recording them); recorded as an unrecorded session",
                 stage, recorded, found - 1)
     entry.setdefault("sessions", []).append(unrecorded_session(recorded, found))
-    return found
 
 
 def provenance(device: str) -> dict:
@@ -377,8 +376,11 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
         manifest.save()
         log.info("=== stage %s: task %s, %d iterations ===", stage, stage_cfg.task, stage_cfg.agent.max_iterations)
         from_iteration, started, t0 = entry.get("iterations", 0), time.strftime("%Y-%m-%d %H:%M:%S"), time.monotonic()
-        if own_checkpoint is not None and checkpoint_iteration(own_checkpoint) + 1 > from_iteration:
-            from_iteration = _record_unrecorded(entry, stage, from_iteration, checkpoint_iteration(own_checkpoint) + 1)
+        if own_checkpoint is not None:  # the session's range starts where its checkpoint resumes
+            resumes_at = checkpoint_iteration(own_checkpoint) + 1
+            if resumes_at > from_iteration:
+                _record_unrecorded(entry, stage, from_iteration, resumes_at)
+            from_iteration = resumes_at
         where = provenance(stage_cfg.device)  # the code that runs: taken before it runs, not after
         run_dir = train(stage_cfg, on_run_dir=lambda d, e=entry: (e.__setitem__("run_dir", str(d)), manifest.save()))
         reached = _record_final(entry, run_dir)
