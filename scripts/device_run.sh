@@ -32,6 +32,9 @@
 # EXTRA_OVERRIDES="k=v ...": start, continue and train add them to the run's own flags (e.g. a learner the bench
 # picked; a second seed: start with EXTRA_OVERRIDES="seed=1", which the pipeline records for its later stages).
 # ROBOT_RL_COMMIT=<hash>: the commit pipeline.json records per session (the device's tree has no git).
+# <call-seconds> must end inside the device tool's limit (600 s, less what ran before the script, e.g.
+# the install): a training still running PACK_RESERVE_S (30) before it is stopped, its last checkpoint
+# packed, and the call exits 4 (a call the tool kills returns nothing).
 # REOPEN=<stage>: continue trains that closed stage on (its later stages start again from it).
 # TEACHER_MIN_COMPLETION=<0..1> (default 0.8; empty: off): continue's budget closes an open teacher
 # only once it completes that share of its courses (robot-rl pipeline teacher.min_completion).
@@ -85,6 +88,18 @@ graphed_confirmed() {  # did gpu_check pass both graphed learners against rsl-rl
 }
 graphed_act_confirmed() {  # and the graphed act (on by default with the graphed update)?
   python -c "import json,sys; c=json.load(open('$OUT/gpu_check.json')); sys.exit(0 if c.get('graphed_act', {}).get('ok') else 1)" 2>/dev/null
+}
+
+guarded() {  # guarded <command...>: the command, killed PACK_RESERVE_S (30) before the call's end
+  # a training that overruns its budget (a slow first build, a stage the budget does not cover) is
+  # stopped here rather than by the device tool, which returns nothing: its last checkpoint (saved
+  # every save_interval iterations) is then packed and comes back, and the next call resumes it
+  local s=$(( $(left) - ${PACK_RESERVE_S:-30} )) grc=0
+  [ "$s" -gt 0 ] || s=1
+  timeout -k 5 "$s" "$@" || grc=$?
+  # exit 4, not timeout's 124, which the device tool reads as its own time-out (parts do come back)
+  [ "$grc" = 124 ] && { echo "training killed ${PACK_RESERVE_S:-30} s before the call's end (after $s s), past its budget; its last checkpoint is packed (exit 4)"; grc=4; }
+  return $grc
 }
 
 pack() {  # the pipeline folder with only the last checkpoint of each run, in 15 MB parts under $OUT
@@ -148,7 +163,7 @@ if [ "$PHASE" = train ]; then
   eval_s=${EVAL_S:-0}  # seconds kept for the Table I evaluation of the run's last checkpoint (0: none)
   train_s=$(( $(left) - 60 - eval_s ))
   echo "$name: $train_s s ($args)"
-  python -m robot_rl train $args log_root=$folder env.num_envs=$NUM_ENVS max_time_s=$train_s \
+  guarded python -m robot_rl train $args log_root=$folder env.num_envs=$NUM_ENVS max_time_s=$train_s \
     agent.save_interval=50 ${EXTRA_OVERRIDES:-} > $W/train.log 2>&1 || rc=$?
   run_folder=$(ls -d "$folder"/*/*/ | head -n 1)
   if [ "$eval_s" -gt 0 ] && [ "$rc" = 0 ] && [ -n "$run_folder" ] && [ "$(left)" -gt 90 ]; then
@@ -219,7 +234,7 @@ elif [ "$PHASE" = start ]; then
   # cache) too; 75 s are left for the pipeline's bookkeeping and the packing
   train_s=$(( $(left) - 75 ))
   echo "teacher: $train_s s"
-  python -m robot_rl pipeline root=$PL_ROOT variant=$VARIANT env.num_envs=$NUM_ENVS $best ${EXTRA_OVERRIDES:-} \
+  guarded python -m robot_rl pipeline root=$PL_ROOT variant=$VARIANT env.num_envs=$NUM_ENVS $best ${EXTRA_OVERRIDES:-} \
     teacher.max_time_s=$train_s teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \
     > $W/train.log 2>&1 || rc=$?
   folder=$(ls -d $PL_ROOT/*/ | head -n 1)
@@ -261,7 +276,7 @@ PY
   if [ -z "$DISTILL_S" ]; then budgets="teacher.max_time_s=$TEACHER_S"
   elif [ -z "$FINETUNE_S" ]; then budgets="teacher.budget_s=$TEACHER_S distill.max_time_s=$DISTILL_S"
   else budgets="teacher.budget_s=$TEACHER_S distill.budget_s=$DISTILL_S finetune.budget_s=$FINETUNE_S"; fi
-  python -m robot_rl pipeline resume=$folder ${REOPEN:+reopen=$REOPEN} env.num_envs=$NUM_ENVS $best $budgets \
+  guarded python -m robot_rl pipeline resume=$folder ${REOPEN:+reopen=$REOPEN} env.num_envs=$NUM_ENVS $best $budgets \
     teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \
     distill.agent.max_iterations=100000 distill.agent.save_interval=10 \
     finetune.agent.max_iterations=100000 finetune.agent.save_interval=20 > $W/train.log 2>&1 || rc=$?

@@ -180,6 +180,20 @@ def test_train_phase_runs_resumes_and_starts_a_run_from_another(tmp_path):
     assert again_results["pooled"][0]["num_envs"] == 2 * again_results["details"][0]["num_envs"]
 
 
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
+def test_a_training_that_overruns_its_call_is_stopped_in_time_to_pack_its_last_checkpoint(tmp_path):
+    """A budget past the call's end (here forced by an override) must not let the device tool kill
+    the call, which returns nothing: the script stops the training PACK_RESERVE_S early and packs."""
+    overrun = _run(["train", "60"], tmp_path / "w1", tmp_path / "out1", RUN_NAME="baseline_flat",
+                   TRAIN_ARGS="configs/baseline_flat.yaml", PACK_RESERVE_S="20",
+                   EXTRA_OVERRIDES="max_time_s=1000 agent.max_iterations=100000 agent.save_interval=1")
+    assert overrun.returncode == 4, overrun.stdout[-2000:] + overrun.stderr[-2000:]
+    assert "training killed 20 s before the call's end" in overrun.stdout
+    (run, ckpts), = _parts_runs(tmp_path / "out1").items()  # the parts came back, with a checkpoint
+    assert run.startswith("baseline_flat/baseline_flat/") and len(ckpts) == 1
+
+
 def _continue_each(args, parts_root, **extra_env):
     env = dict(os.environ, PARTS_ROOT=str(parts_root), ROBOT_RL_DEVICE="cpu")
     env.update(extra_env)
