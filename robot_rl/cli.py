@@ -50,7 +50,7 @@ def cmd_train(args: list[str]) -> int:
 
 
 def cmd_pipeline(args: list[str]) -> int:
-    """``robot-rl pipeline [variant=...] [root=...] [resume=<folder> [reopen=<stage>]] [<stage>.budget_s=<s>] [<stage>.min_completion=<0..1>] [seed=<n>] [teacher.k=v] [distill.k=v] [finetune.k=v] [k=v]``."""
+    """``robot-rl pipeline [variant=...] [root=...] [resume=<folder> [reopen=<stage>] | fork=<teacher checkpoint> seed=<n>] [<stage>.budget_s=<s>] [<stage>.min_completion=<0..1>] [seed=<n>] [teacher.k=v] [distill.k=v] [finetune.k=v] [k=v]``."""
     from robot_rl.training.pipeline import STAGES, PipelineCfg, run_pipeline
 
     _, overrides = _split_args(args)
@@ -66,7 +66,7 @@ def cmd_pipeline(args: list[str]) -> int:
                 cfg.stage_overrides.setdefault(head, []).append(f"{op}{rest}{eq}{value}")
             else:
                 cfg.common.append(o)  # apply_overrides explains what is wrong with it, if anything
-        elif key in ("variant", "root", "resume", "reopen"):
+        elif key in ("variant", "root", "resume", "reopen", "fork"):
             setattr(cfg, key, value)
         elif head in STAGES and rest == "budget_s":
             try:

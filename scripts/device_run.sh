@@ -36,6 +36,9 @@
 # the install): a training still running PACK_RESERVE_S (30) before it is stopped, its last checkpoint
 # packed, and the call exits 4 (a call the tool kills returns nothing).
 # REOPEN=<stage>: continue trains that closed stage on (its later stages start again from it).
+# FORK_CHECKPOINT=<model_<k>.pt> with EXTRA_OVERRIDES="seed=<n>": continue branches a new pipeline
+# from that teacher checkpoint of the carried one (robot-rl pipeline fork=...; a file in the tree, or
+# the name of one in the carried teacher run) and trains its teacher teacher_s; the fork's parts come back.
 # TEACHER_MIN_COMPLETION=<0..1> (default 0.8; empty: off): continue's budget closes an open teacher
 # only once it completes that share of its courses (robot-rl pipeline teacher.min_completion).
 # RUN_CHECK=1: continue first runs gpu_check (graph vs eager, both graphed learners vs rsl-rl's) and
@@ -276,10 +279,30 @@ PY
   if [ -z "$DISTILL_S" ]; then budgets="teacher.max_time_s=$TEACHER_S"
   elif [ -z "$FINETUNE_S" ]; then budgets="teacher.budget_s=$TEACHER_S distill.max_time_s=$DISTILL_S"
   else budgets="teacher.budget_s=$TEACHER_S distill.budget_s=$DISTILL_S finetune.budget_s=$FINETUNE_S"; fi
-  guarded python -m robot_rl pipeline resume=$folder ${REOPEN:+reopen=$REOPEN} env.num_envs=$NUM_ENVS $best $budgets \
+  target="resume=$folder ${REOPEN:+reopen=$REOPEN}"
+  if [ -n "${FORK_CHECKPOINT:-}" ]; then
+    # a branch of the carried pipeline's teacher under a new seed (robot-rl pipeline fork=...): the
+    # checkpoint (a file in the tree, e.g. runs/<parent>/model_<k>.pt, or one inside the parts) goes
+    # into the parent's teacher run folder, and the fork is a new pipeline folder of its own
+    [[ "${EXTRA_OVERRIDES:-}" == *seed=* ]] || { echo "FORK_CHECKPOINT needs EXTRA_OVERRIDES=\"seed=<n>\" (not the parent's seed)"; exit 2; }
+    parent_run=$(ls -d "$folder"teacher/*/ 2>/dev/null | head -n 1)
+    [ -n "$parent_run" ] || { echo "the carried pipeline $folder has no teacher run to fork"; exit 2; }
+    fork_ckpt="$parent_run$(basename "$FORK_CHECKPOINT")"
+    if [ ! -f "$fork_ckpt" ]; then
+      [ -f "$FORK_CHECKPOINT" ] || { echo "FORK_CHECKPOINT=$FORK_CHECKPOINT: no such file (nor in $parent_run)"; exit 2; }
+      cp "$FORK_CHECKPOINT" "$fork_ckpt"
+    fi
+    rm -rf $W/forks_$VARIANT  # an earlier call's fork on a warm machine: it came back with that call
+    target="fork=$fork_ckpt root=$W/forks_$VARIANT"
+  fi
+  guarded python -m robot_rl pipeline $target env.num_envs=$NUM_ENVS $best $budgets \
     teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \
     distill.agent.max_iterations=100000 distill.agent.save_interval=10 \
     finetune.agent.max_iterations=100000 finetune.agent.save_interval=20 > $W/train.log 2>&1 || rc=$?
+  if [ -n "${FORK_CHECKPOINT:-}" ]; then  # what follows (rollout, packing) is the fork's
+    folder=$(ls -d $W/forks_$VARIANT/*/ 2>/dev/null | head -n 1)
+    [ -n "$folder" ] || { echo "the fork made no pipeline folder: see train.log"; tail -n 20 $W/train.log; exit 2; }
+  fi
   # does the teacher's MEAN action walk? (distillation clones it; the fourth session's teacher
   # walked only with its sampling noise): DIAG_ENVS worlds, DIAG_S s, deterministic, then with its own std
   teacher_ckpt=$(ls -t "$folder"/teacher/*/model_*.pt 2>/dev/null | head -n 1)

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from robot_rl.training.pipeline import STAGES
-from robot_rl.training.stage_sessions import summarize
+from robot_rl.training.stage_sessions import inherited_phrase, summarize
 
 
 def table(manifest: dict) -> str:
@@ -31,7 +31,7 @@ def table(manifest: dict) -> str:
         wall = f"{summary['wall_s']:.0f}"
         if summary["unrecorded_iterations"]:  # a killed call's iterations: their time is not known
             wall += f" + unrecorded ({summary['unrecorded_iterations']} iterations)"
-        rows.append(f"| {stage} | {entry['status']} | {entry.get('iterations', 0)} | {wall} | "
+        rows.append(f"| {stage} | {entry['status']} | {entry.get('iterations', 0)}{inherited_phrase(summary)} | {wall} | "
                     f"{', '.join(summary['cards']) or '-'} | {', '.join(summary['commits']) or '-'} | {date} | "
                     f"{', '.join(summary['num_envs']) or '-'} |")
     return "\n".join(rows) + "\n"

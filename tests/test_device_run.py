@@ -274,3 +274,38 @@ def test_continue_each_resumes_two_variants_started_with_another_seed(tmp_path):
         assert manifest["variant"] == variant and manifest["seed"] == 1
         assert manifest["stages"]["teacher"]["status"] == "stopped"
     assert sum(f.is_file() for f in out.rglob("*")) <= 8  # what the device returns from $OUT
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
+def test_continue_forks_a_teacher_from_a_checkpoint_under_a_new_seed(tmp_path):
+    """The plateau-branch plan: a fixed-T teacher started (seed 1), then a call that branches a new
+    pipeline from its checkpoint kept as a file of the tree (FORK_CHECKPOINT, seed 3) and returns
+    only the fork's parts."""
+    started = _run(["start", "80"], tmp_path / "w1", tmp_path / "out1", VARIANT="fixed_T", SKIP_CHECK="1",
+                   EXTRA_OVERRIDES="seed=1")
+    assert started.returncode == 0, started.stdout[-2000:] + started.stderr[-2000:]
+    parts = sorted((tmp_path / "out1").glob("pipeline.tar.part.*"))
+    (run, (ckpt,)), = _parts_runs(tmp_path / "out1").items()
+    parent_it = int(ckpt[len("model_"):-3])
+    # the checkpoint kept beside the parts, as runs/<parent>/model_<k>.pt is in the tree
+    with tarfile.open(fileobj=io.BytesIO(b"".join(p.read_bytes() for p in parts))) as tar:
+        kept = tmp_path / "kept" / ckpt
+        kept.parent.mkdir()
+        kept.write_bytes(tar.extractfile(f"{run}/{ckpt}").read())
+    carried = _carry(tmp_path, "carry", parts)
+    refused = _run(["continue", "200", "20"], tmp_path / "w0", tmp_path / "out0", run_dir=carried,
+                   VARIANT="fixed_T", FORK_CHECKPOINT=str(kept))
+    assert refused.returncode == 2 and "needs EXTRA_OVERRIDES" in refused.stdout, refused.stdout[-2000:]
+    forked = _run(["continue", "200", "20"], tmp_path / "w2", tmp_path / "out2", run_dir=carried,
+                  VARIANT="fixed_T", FORK_CHECKPOINT=str(kept), EXTRA_OVERRIDES="seed=3", DIAG_TIMEOUT_S="400")
+    assert forked.returncode == 0, forked.stdout[-2000:] + forked.stderr[-2000:]
+    (fork_run, (fork_ckpt,)), = _parts_runs(tmp_path / "out2").items()
+    assert "_fixed_T_seed3_fork/teacher/" in fork_run
+    assert int(fork_ckpt[len("model_"):-3]) > parent_it  # trained on from the parent's checkpoint
+    with tarfile.open(fileobj=io.BytesIO(b"".join(p.read_bytes() for p in sorted((tmp_path / "out2").glob("pipeline.tar.part.*"))))) as tar:
+        manifest = json.load(tar.extractfile(next(n for n in tar.getnames() if n.endswith("pipeline.json"))))
+    assert manifest["variant"] == "fixed_T" and manifest["seed"] == 3
+    assert manifest["forked_from"]["seed"] == 1 and manifest["forked_from"]["iterations"] == parent_it + 1
+    sessions = manifest["stages"]["teacher"]["sessions"]
+    assert "inherited_from" in sessions[0] and "inherited_from" not in sessions[-1]

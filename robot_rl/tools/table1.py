@@ -21,7 +21,7 @@ from typing import Sequence
 
 from robot_rl.config import ConfigError
 from robot_rl.tools.results_file import read_results_column
-from robot_rl.training.stage_sessions import summarize
+from robot_rl.training.stage_sessions import inherited_phrase, summarize
 from robot_rl.utils.files import atomic_write_text
 
 COLUMNS = ("baseline", "no_momentum", "fixed_T", "proposed")
@@ -64,7 +64,7 @@ def _stage_phrase(stage: str, entry: dict) -> str:
     summary = summarize(entry)
     unrecorded = summary["unrecorded_iterations"]
     wall = f"{summary['wall_s']:.0f} s" + (f" + {unrecorded} iterations of unrecorded time" if unrecorded else "")
-    return (f"{stage} {entry.get('iterations', '?')} iterations ({', '.join(sorted(summary['cards'])) or '?'}; "
+    return (f"{stage} {entry.get('iterations', '?')} iterations{inherited_phrase(summary)} ({', '.join(sorted(summary['cards'])) or '?'}; "
             f"{', '.join(summary['commits']) or '?'}; {', '.join(summary['dates']) or '?'}; {wall})")
 
 

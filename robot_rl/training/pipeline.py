@@ -29,6 +29,7 @@ from robot_rl.config import ConfigError
 from robot_rl.sim import resolve_device
 from robot_rl.training.checkpoints import checkpoint_iteration, latest_checkpoint, save_ppo_start_state
 from robot_rl.training.curves import COURSE_COMPLETED_TAG, recent_mean
+from robot_rl.training.fork import checked_fork_variant, fork_teacher
 from robot_rl.training.stage_sessions import unrecorded_session
 from robot_rl.training.train import TrainCfg, resolve_train_cfg, train
 from robot_rl.utils.files import atomic_write_text
@@ -66,6 +67,14 @@ class PipelineCfg:
 
     resume: str | None = None
     """An existing pipeline folder to continue."""
+
+    fork: str | None = None
+    """A teacher checkpoint of another pipeline (``<pipeline>/teacher/<run>/model_<k>.pt``, or that
+    run folder for its last) to branch a new pipeline from (``robot_rl.training.fork``): its teacher
+    stage goes on from the checkpoint under this invocation's ``seed``, which must differ from the
+    parent's; the variant is the parent's. The new folder is ``<date>_<variant>_seed<n>_fork`` and
+    its ``pipeline.json`` records the parent (``forked_from``) and the parent's sessions up to the
+    checkpoint (``inherited_from``)."""
 
     reopen: str | None = None
     """With ``resume``: a closed stage to train on (CLI ``reopen=distill``). The stage continues
@@ -303,6 +312,10 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
     """Run (or continue) all three stages; returns the pipeline folder."""
     if cfg.reopen is not None and not cfg.resume:
         raise ConfigError("reopen=<stage> continues a stage of an existing pipeline: give resume=<folder> too")
+    if cfg.fork is not None:
+        if cfg.resume:
+            raise ConfigError("fork=<checkpoint> starts a new pipeline and resume=<folder> continues one: give one")
+        cfg = replace(cfg, variant=checked_fork_variant(cfg.fork, cfg.seed, cfg.variant))
     if cfg.resume:
         folder = Path(cfg.resume)
         if not (folder / "pipeline.json").is_file():
@@ -310,9 +323,12 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
     else:
         cfg = replace(cfg, variant=cfg.variant or "proposed")
         seed_tag = f"_seed{cfg.seed}" if cfg.seed is not None else ""
-        folder = Path(cfg.root) / f"{time.strftime('%Y-%m-%d_%H-%M-%S')}_{cfg.variant}{seed_tag}"
+        fork_tag = "_fork" if cfg.fork is not None else ""
+        folder = Path(cfg.root) / f"{time.strftime('%Y-%m-%d_%H-%M-%S')}_{cfg.variant}{seed_tag}{fork_tag}"
         folder.mkdir(parents=True, exist_ok=False)
     manifest = Manifest(folder)
+    if cfg.fork is not None:
+        fork_teacher(cfg.fork, folder, manifest.data, cfg.seed)
     if cfg.resume:
         recorded = manifest.data.get("variant")
         if None not in (cfg.variant, recorded) and cfg.variant != recorded:
