@@ -309,3 +309,10 @@ def test_continue_forks_a_teacher_from_a_checkpoint_under_a_new_seed(tmp_path):
     assert manifest["forked_from"]["seed"] == 1 and manifest["forked_from"]["iterations"] == parent_it + 1
     sessions = manifest["stages"]["teacher"]["sessions"]
     assert "inherited_from" in sessions[0] and "inherited_from" not in sessions[-1]
+    # the next call on the same (warm) machine: a second branch, its checkpoint named as it is in
+    # the carried parts; only that fork comes back
+    again = _run(["continue", "200", "20"], tmp_path / "w2", tmp_path / "out3", run_dir=carried,
+                 VARIANT="fixed_T", FORK_CHECKPOINT=ckpt, EXTRA_OVERRIDES="seed=4", DIAG_TIMEOUT_S="400")
+    assert again.returncode == 0, again.stdout[-2000:] + again.stderr[-2000:]
+    (second_run, _), = _parts_runs(tmp_path / "out3").items()
+    assert "_fixed_T_seed4_fork/teacher/" in second_run
