@@ -8,8 +8,11 @@ Every 2 s: the reference manager's logged |CoM x error|, |swing x error| and CLF
 training's ``Reference/*`` scalars), the means of ``l_des``, the step time ``T_s``, the vertical CoM
 velocity target ``u_des`` and the stance index, the episode time, the deepest contact penetration
 of the window and the share of worlds whose Newton solve stopped at the iteration cap
-(``env.sim.solver_iterations``; sampled at the last physics step of each control step); at the end
-the terminations counted. ``key=value`` arguments
+(``env.sim.solver_iterations``; sampled at the last physics step of each control step), and the
+reward the worlds earned per second of the window (the sum of their control-step rewards, what PPO
+maximises, with its CLF term apart); at the end the terminations counted and the reward per second
+over the whole rollout. Two behaviours of one task compare on it: which earns more per second is
+the one PPO's per-step objective prefers, however long each one's episodes run. ``key=value`` arguments
 override the checkpoint's run config (e.g. solver settings, to see their effect on a walking
 policy's contacts). ``--noise`` adds
 Gaussian noise of that std to the deterministic action, as PPO's sampling does in training
@@ -32,6 +35,32 @@ def _policy_std(loaded) -> torch.Tensor:
     if getattr(dist, "std_type", "scalar") == "log":
         return torch.exp(dist.log_std_param.detach())
     return dist.std_param.detach().clone()
+
+
+class _ClfCounter:
+    """All worlds' CLF reward of the current window, ``window`` [reward], a 0-d tensor.
+
+    The reward manager keeps per-term episode sums for logging; a step computes its rewards before
+    it resets the worlds it ended, so the CLF sum's growth across ``compute`` is the term's reward of
+    the step, before a reset zeroes it. Wrapping ``compute`` with tensor operations only keeps the
+    step capturable as a CUDA graph on the GPU (the wrapper is captured with it). A task without a
+    ``clf`` term counts 0.
+    """
+
+    def __init__(self, env):
+        self.window = torch.zeros((), device=env.device)
+        sums = env.reward_manager.episode_sums.get("clf")
+        if sums is None:
+            return
+        compute = env.reward_manager.compute
+
+        def counted(dt):
+            before = sums.clone()
+            out = compute(dt)
+            self.window += (sums - before).sum()
+            return out
+
+        env.reward_manager.compute = counted
 
 
 def main(argv=None) -> int:
@@ -66,12 +95,17 @@ def main(argv=None) -> int:
     obs = vec.get_observations()
     ends = {name: 0 for name in env.termination_manager.values}
     every = max(1, round(2.0 / env.step_dt))
+    per_window = every * env.step_dt * env.num_envs  # [world-s] of one window
     deepest = 0.0  # [m] over the current 2 s window
     capped, sampled = 0, 0  # world-steps whose last physics step used every solver iteration, of all
+    earned = torch.zeros((), device=args.device)  # [reward] all worlds' step rewards in the window
+    clf = _ClfCounter(env)
+    earned_all, clf_all = 0.0, 0.0
     with torch.inference_mode():
         for k in range(1, round(args.seconds / env.step_dt) + 1):
             action = loaded.policy(obs)
-            obs, _, _, _ = vec.step(action + noise * torch.randn_like(action))
+            obs, reward, _, _ = vec.step(action + noise * torch.randn_like(action))
+            earned += reward.sum()
             for name, hit in env.termination_manager.values.items():
                 ends[name] += int(hit.sum())
             deepest = max(deepest, env.sim.max_penetration())
@@ -86,10 +120,17 @@ def main(argv=None) -> int:
                       f"u_des {ref.output.u_des.mean():+.3f} m/s  V {logged['Reference/V']:.1f}  "
                       f"stance index {ref.output.stance_index.float().mean():.2f}  "
                       f"episode {env.episode_time_s.mean():.1f} s  penetration {1e3 * deepest:.1f} mm  "
-                      f"solver at cap {100.0 * capped / sampled:.0f} %", flush=True)
+                      f"solver at cap {100.0 * capped / sampled:.0f} %  "
+                      f"reward/s {float(earned) / per_window:.2f} (clf {float(clf.window) / per_window:.2f})", flush=True)
+                earned_all, clf_all = earned_all + float(earned), clf_all + float(clf.window)
                 deepest, capped, sampled = 0.0, 0, 0
+                earned.zero_(), clf.window.zero_()
     print(f"terminations over {args.seconds:g} s of {args.num_envs} worlds: "
           + (", ".join(f"{k} {v}" for k, v in ends.items() if v) or "none"))
+    windows = round(args.seconds / env.step_dt) // every
+    if windows:
+        print(f"reward per second over {windows * every * env.step_dt:g} s: {earned_all / (windows * per_window):.3f} "
+              f"(clf {clf_all / (windows * per_window):.3f})")
     return 0
 
 
