@@ -106,12 +106,13 @@ def test_a_fork_is_refused_without_a_new_seed_or_with_another_variant(parent, tm
 
 
 def test_inherited_sessions_are_cut_at_the_fork_and_later_ones_dropped():
-    sessions = [{"iterations": [0, 100], "wall_s": 50.0, "device": "A"},
+    sessions = [{"iterations": [0, 100], "wall_s": 50.0, "device": "A", "inherited_from": "grandparent"},
                 {"iterations": [100, 300], "wall_s": 80.0, "device": "B"},
                 {"iterations": [300, 400], "wall_s": 40.0, "device": "C"}]
     kept = inherited_sessions(sessions, 150, "parent")
     assert [s["iterations"] for s in kept] == [[0, 100], [100, 150]]
     assert kept[0]["wall_s"] == 50.0 and "wall_s_share" not in kept[0]
     assert kept[1]["wall_s"] == 20.0 and kept[1]["wall_s_share"] == 0.25 and kept[1]["device"] == "B"
-    assert all(s["inherited_from"] == "parent" for s in kept)
+    # a parent that was a fork itself: its inherited iterations keep naming where they ran
+    assert [s["inherited_from"] for s in kept] == ["grandparent", "parent"]
     assert sessions[1]["iterations"] == [100, 300]  # the parent's records are not changed

@@ -65,7 +65,8 @@ def checked_fork_variant(checkpoint: str | Path, seed: int | None, variant: str 
 
 
 def inherited_sessions(sessions: list[dict], reached: int, parent_name: str) -> list[dict]:
-    """The parent's session records up to ``reached`` iterations, marked as inherited.
+    """The parent's session records up to ``reached`` iterations, marked as inherited (from the
+    parent, or from where the parent inherited them).
 
     A session that trained past the checkpoint is cut at it; its wall time is scaled by the share of
     its iterations that the fork keeps (``wall_s_share``), the best estimate a record of totals allows.
@@ -75,7 +76,8 @@ def inherited_sessions(sessions: list[dict], reached: int, parent_name: str) -> 
         first, last = s["iterations"]
         if first >= reached:
             continue
-        kept = dict(s, iterations=[first, min(last, reached)], inherited_from=parent_name)
+        # a parent that was itself a fork keeps naming where its own inherited iterations ran
+        kept = dict(s, iterations=[first, min(last, reached)], inherited_from=s.get("inherited_from", parent_name))
         if last > reached:
             share = (reached - first) / (last - first)
             kept["wall_s_share"] = round(share, 4)
@@ -141,12 +143,13 @@ def fork_teacher(checkpoint: str | Path, folder: Path, manifest_data: dict, seed
     if covered < reached:  # the parent's record ends before its checkpoint: say so, do not invent a card
         sessions.append({"iterations": [covered, reached], "inherited_from": parent_folder.name,
                          "unrecorded": "in the parent's run folder but not in its pipeline.json"})
+    parent_seed = load_yaml(src_run / "config.yaml").get("seed")  # the run's, also where the manifest has none
     manifest_data["forked_from"] = {
-        "pipeline": parent_folder.name, "seed": parent.get("seed"), "checkpoint": f"teacher/{src_run.name}/{ckpt.name}",
+        "pipeline": parent_folder.name, "seed": parent_seed, "checkpoint": f"teacher/{src_run.name}/{ckpt.name}",
         "iterations": reached, "at": time.strftime("%Y-%m-%d %H:%M:%S")}
     manifest_data["stages"]["teacher"] = {
         "status": "stopped", "run_dir": str(dst_run), "final_checkpoint": str(dst_run / ckpt.name),
         "iterations": reached, "sessions": sessions, "forked_at": reached}
     log.info("forked %s at iteration %d (seed %s) into %s with seed %d; %d scalars inherited",
-             parent_folder.name, iteration, parent.get("seed"), folder.name, seed, scalars)
+             parent_folder.name, iteration, parent_seed, folder.name, seed, scalars)
     return dst_run

@@ -5,8 +5,8 @@ Each invocation that trains a stage appends one record: ``started`` (local time)
 Iterations that a run folder holds but no record covers (an invocation killed before it could
 record) get an ``unrecorded`` record with only their range. A pipeline forked from another's teacher
 checkpoint (``robot_rl.training.fork``) starts its teacher's list with the parent's records up to
-the checkpoint, each marked ``inherited_from`` (the parent's folder name). Kept free of torch so that the table
-tools read manifests without importing the trainer.
+the checkpoint, each marked ``inherited_from`` (the parent's folder name). Kept free of torch so
+that the table tools read manifests without importing the trainer.
 """
 
 from __future__ import annotations
