@@ -165,6 +165,7 @@ if [ "$PHASE" = train ]; then
   fi
   eval_s=${EVAL_S:-0}  # seconds kept for the Table I evaluation of the run's last checkpoint (0: none)
   train_s=$(( $(left) - 60 - eval_s ))
+  [ "$train_s" -ge 0 ] || train_s=0  # a call too short for the 60 s kept for packing: one iteration
   echo "$name: $train_s s ($args)"
   guarded python -m robot_rl train $args log_root=$folder env.num_envs=$NUM_ENVS max_time_s=$train_s \
     agent.save_interval=50 ${EXTRA_OVERRIDES:-} > $W/train.log 2>&1 || rc=$?

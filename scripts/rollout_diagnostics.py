@@ -10,7 +10,10 @@ velocity target ``u_des`` and the stance index, the episode time, the deepest co
 of the window and the share of worlds whose Newton solve stopped at the iteration cap
 (``env.sim.solver_iterations``; sampled at the last physics step of each control step), and the
 reward the worlds earned per second of the window (the sum of their control-step rewards, what PPO
-maximises, with its CLF term apart); at the end the terminations counted and the reward per second
+maximises, with its CLF term apart), the step time the LIP law gives the window's steps from their
+start states (what the proposed planner would have chosen; a fixed-T checkpoint's steps read against
+it) with the share clamped at ``t_max``, and the share of world-steps whose ``u_des`` sits at its
+``u_max`` clip; at the end the terminations counted and the reward per second
 over the whole rollout. Two behaviours of one task compare on it: which earns more per second is
 the one PPO's per-step objective prefers, however long each one's episodes run. ``key=value`` arguments
 override the checkpoint's run config (e.g. solver settings, to see their effect on a walking
@@ -63,6 +66,60 @@ class _ClfCounter:
         env.reward_manager.compute = counted
 
 
+class _StepTimeLaw:
+    """The step time the LIP law gives each step that starts, and how often ``u_des`` sits at its clip.
+
+    The proposed planner sets ``T_s = step_time(p+, L+, eps l_des, z~)`` at each step start; under
+    ``fixed_step_time`` (the fixed-T ablation) the same law, fed the planner's own start state of the
+    step (``x_start``, ``v_start``, ``z_lip``, ``l_des``), says what the proposed planner would have
+    asked of that step, so a fixed-T walker's steps can be read against it (for a proposed-planner
+    checkpoint it reproduces ``T_s``). Steps of standing worlds and a reset's first step (``T_init``)
+    are left out. Sums over the current window, 0-d tensors updated with tensor operations only:
+    ``T_sum`` [s], ``steps``, ``at_t_max`` (steps whose law time is clamped at ``t_max``),
+    ``u_clipped`` (world-steps whose ``|u_des|`` is at ``u_max``), ``walking`` (world-steps of
+    worlds that are not standing).
+    """
+
+    def __init__(self, env):
+        self.planner = env.reference.planner
+        # a reset's first step starts on the episode's first control step (at t = step_dt), where
+        # any later step starts at least T_init or fixed_step_time after it
+        self._first_step_until = 1.5 * env.step_dt
+        zero = lambda: torch.zeros((), device=env.device)  # noqa: E731
+        self.T_sum, self.steps, self.at_t_max, self.u_clipped, self.walking = (zero() for _ in range(5))
+
+    def law_time(self) -> torch.Tensor:
+        """[N] [s] the LIP law's step time for each world's current step, from its start state."""
+        from robot_rl.references.lip import step_time
+
+        pl, cfg = self.planner, self.planner.cfg
+        return step_time(pl.x_start, pl.v_start * cfg.z0, cfg.eps * pl.l_des, pl.z_lip, cfg.g, cfg.t_min,
+                         cfg.t_max, cfg.unreachable_step_time)
+
+    def started(self) -> torch.Tensor:
+        """[N] bool, worlds whose step started on this control step, not standing, not a reset's first."""
+        pl = self.planner
+        return pl.foot_switch & ~pl.standing & (pl.t_step_start > self._first_step_until)
+
+    def observe(self) -> None:
+        pl, cfg = self.planner, self.planner.cfg
+        T, started = self.law_time(), self.started()
+        self.T_sum += torch.where(started, T, torch.zeros_like(T)).sum()
+        self.steps += started.sum()
+        self.at_t_max += (started & (T >= cfg.t_max - 1e-6)).sum()
+        self.u_clipped += (~pl.standing & (pl.u_des.abs() >= cfg.u_max - 1e-6)).sum()
+        self.walking += (~pl.standing).sum()
+
+    def summary(self) -> str:
+        steps = max(float(self.steps), 1.0)
+        return (f"LIP-law T {float(self.T_sum) / steps:.3f} s ({100.0 * float(self.at_t_max) / steps:.0f} % at "
+                f"t_max, {int(self.steps)} steps)  u_des at clip {100.0 * float(self.u_clipped) / max(float(self.walking), 1.0):.0f} %")
+
+    def zero_(self) -> None:
+        for buf in (self.T_sum, self.steps, self.at_t_max, self.u_clipped, self.walking):
+            buf.zero_()
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("checkpoint")
@@ -100,12 +157,14 @@ def main(argv=None) -> int:
     capped, sampled = 0, 0  # world-steps whose last physics step used every solver iteration, of all
     earned = torch.zeros((), device=args.device)  # [reward] all worlds' step rewards in the window
     clf = _ClfCounter(env)
+    law = _StepTimeLaw(env)
     earned_all, clf_all = 0.0, 0.0
     with torch.inference_mode():
         for k in range(1, round(args.seconds / env.step_dt) + 1):
             action = loaded.policy(obs)
             obs, reward, _, _ = vec.step(action + noise * torch.randn_like(action))
             earned += reward.sum()
+            law.observe()
             for name, hit in env.termination_manager.values.items():
                 ends[name] += int(hit.sum())
             deepest = max(deepest, env.sim.max_penetration())
@@ -121,10 +180,11 @@ def main(argv=None) -> int:
                       f"stance index {ref.output.stance_index.float().mean():.2f}  "
                       f"episode {env.episode_time_s.mean():.1f} s  penetration {1e3 * deepest:.1f} mm  "
                       f"solver at cap {100.0 * capped / sampled:.0f} %  "
-                      f"reward/s {float(earned) / per_window:.2f} (clf {float(clf.window) / per_window:.2f})", flush=True)
+                      f"reward/s {float(earned) / per_window:.2f} (clf {float(clf.window) / per_window:.2f})  "
+                      f"{law.summary()}", flush=True)
                 earned_all, clf_all = earned_all + float(earned), clf_all + float(clf.window)
                 deepest, capped, sampled = 0.0, 0, 0
-                earned.zero_(), clf.window.zero_()
+                earned.zero_(), clf.window.zero_(), law.zero_()
     print(f"terminations over {args.seconds:g} s of {args.num_envs} worlds: "
           + (", ".join(f"{k} {v}" for k, v in ends.items() if v) or "none"))
     windows = round(args.seconds / env.step_dt) // every

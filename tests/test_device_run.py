@@ -136,14 +136,17 @@ def _parts_runs(out: Path) -> dict:
 def test_train_phase_runs_resumes_and_starts_a_run_from_another(tmp_path):
     """The end-to-end baseline's calls: a new run, the same run resumed from its returned parts,
     then its second stage started from the first one's checkpoint (INIT_FROM)."""
-    flat = _run(["train", "45"], tmp_path / "w1", tmp_path / "out1", RUN_NAME="baseline_flat",
+    # 75 s calls: 15 s of training budget (the rest is kept for packing), one iteration or a few on a
+    # CPU; the guard stops a training still running 30 s before the call's end (a shorter call is
+    # cut before its env is built)
+    flat = _run(["train", "75"], tmp_path / "w1", tmp_path / "out1", RUN_NAME="baseline_flat",
                 TRAIN_ARGS="configs/baseline_flat.yaml")
     assert flat.returncode == 0, flat.stdout[-2000:] + flat.stderr[-2000:]
     (run, ckpts), = _parts_runs(tmp_path / "out1").items()
     assert run.startswith("baseline_flat/baseline_flat/") and len(ckpts) == 1  # the last checkpoint only
     first_it = int(ckpts[0][len("model_"):-3])
     carried = _carry(tmp_path, "carry_flat", sorted((tmp_path / "out1").glob("pipeline.tar.part.*")))
-    again = _run(["train", "45"], tmp_path / "w2", tmp_path / "out2", run_dir=carried, RUN_NAME="baseline_flat")
+    again = _run(["train", "75"], tmp_path / "w2", tmp_path / "out2", run_dir=carried, RUN_NAME="baseline_flat")
     assert again.returncode == 0, again.stdout[-2000:] + again.stderr[-2000:]
     assert "resume=" in again.stdout
     (run2, ckpts2), = _parts_runs(tmp_path / "out2").items()

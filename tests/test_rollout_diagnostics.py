@@ -46,3 +46,29 @@ def test_a_rollout_reports_reward_per_second_within_the_clf_terms_bound(tmp_path
     # the CLF term is weight * exp(-min(V, 5 Vm) / Vm) per second, weight 10: within (10 e^-5, 10]
     clf = float(total.group(2))
     assert 10 * math.exp(-5) - 1e-3 < clf <= 10.0
+
+
+def test_the_step_time_law_reproduces_the_proposed_planners_step_times(load_script):
+    """Fed the planner's stored start state of each step, the law must give the T_s the proposed
+    planner chose for it (and under fixed_step_time the planner must keep 0.4 s whatever the law says)."""
+    diagnostics = load_script("rollout_diagnostics")
+    for variant, fixed in (([], None), (["env.reference.fixed_step_time=0.4"], 0.4)):
+        cfg = resolve_train_cfg([], ["task=G1-Stones-Teacher", "env.num_envs=3", "device=cpu",
+                                     "env.compile_reference=false", *variant])
+        env = ManagerBasedRLEnv(cfg.env, device="cpu")
+        law = diagnostics._StepTimeLaw(env)
+        env.reset()
+        actions = torch.zeros(env.num_envs, env.num_actions)
+        compared = 0
+        for _ in range(45):  # 0.9 s: every world's first step (T_init = 0.4 s) ends, the next starts
+            env.step(actions)
+            law.observe()
+            started = law.started()
+            T_s = env.reference.planner.T_s[started]
+            if fixed is None:
+                torch.testing.assert_close(law.law_time()[started], T_s, rtol=0, atol=1e-5)
+            else:
+                assert torch.all(T_s == fixed)
+            compared += int(started.sum())
+        assert compared >= 1 and int(law.steps) == compared
+        assert 0 <= int(law.u_clipped) <= int(law.walking) <= 45 * env.num_envs
