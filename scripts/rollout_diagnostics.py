@@ -6,20 +6,22 @@
 
 Every 2 s: the reference manager's logged |CoM x error|, |swing x error| and CLF ``V`` (as in
 training's ``Reference/*`` scalars), the means of ``l_des``, the step time ``T_s``, the vertical CoM
-velocity target ``u_des`` and the stance index, the episode time, the deepest contact penetration
-of the window and the share of worlds whose Newton solve stopped at the iteration cap
+velocity target ``u_des`` and the stance index, the episode time, the deepest contact penetration of
+the window and the share of worlds whose Newton solve stopped at the iteration cap
 (``env.sim.solver_iterations``; sampled at the last physics step of each control step), and the
 reward the worlds earned per second of the window (the sum of their control-step rewards, what PPO
 maximises, with its CLF term apart), the step time the LIP law gives the window's steps from their
 start states (what the proposed planner would have chosen; a fixed-T checkpoint's steps read against
-it) with the share clamped at ``t_max``, and the share of world-steps whose ``u_des`` sits at its
-``u_max`` clip; at the end the terminations counted and the reward per second
-over the whole rollout. Two behaviours of one task compare on it: which earns more per second is
-the one PPO's per-step objective prefers, however long each one's episodes run. ``key=value`` arguments
+it) with the share clamped at ``t_max`` and the mean orbital energy those steps started with (the
+planner's ``energy_plus``, beside its target ``E_star``), and the share of world-steps whose
+``u_des`` sits at its ``u_max`` clip; at the end the terminations counted and the reward per second
+over the whole rollout. Two behaviours of one task compare on it: which earns more per second is the
+one PPO's per-step objective prefers, however long each one's episodes run. ``key=value`` arguments
 override the checkpoint's run config (e.g. solver settings, to see their effect on a walking
-policy's contacts). ``--noise`` adds
-Gaussian noise of that std to the deterministic action, as PPO's sampling does in training
-(``--noise policy``: the checkpoint's own per-action std, logged as ``Policy/mean_std``, under rsl-rl-lib 6.x ``Model/mean_policy_std``). Runs on the CPU by default (``--device``).
+policy's contacts). ``--noise`` adds Gaussian noise of that std to the deterministic action, as
+PPO's sampling does in training (``--noise policy``: the checkpoint's own per-action std, logged as
+``Policy/mean_std``, under rsl-rl-lib 6.x ``Model/mean_policy_std``). Runs on the CPU by default
+(``--device``).
 """
 
 from __future__ import annotations
@@ -75,7 +77,9 @@ class _StepTimeLaw:
     asked of that step, so a fixed-T walker's steps can be read against it (for a proposed-planner
     checkpoint it reproduces ``T_s``). Steps of standing worlds and a reset's first step (``T_init``)
     are left out. Sums over the current window, 0-d tensors updated with tensor operations only:
-    ``T_sum`` [s], ``steps``, ``at_t_max`` (steps whose law time is clamped at ``t_max``),
+    ``T_sum`` [s], ``E_sum`` [m^2/s^2] (the planner's orbital energy of the measured start state,
+    ``energy_plus``, against its target ``E_star``), ``steps``, ``at_t_max`` (steps whose law time
+    is clamped at ``t_max``),
     ``u_clipped`` (world-steps whose ``|u_des|`` is at ``u_max``), ``walking`` (world-steps of
     worlds that are not standing).
     """
@@ -86,7 +90,7 @@ class _StepTimeLaw:
         # any later step starts at least T_init or fixed_step_time after it
         self._first_step_until = 1.5 * env.step_dt
         zero = lambda: torch.zeros((), device=env.device)  # noqa: E731
-        self.T_sum, self.steps, self.at_t_max, self.u_clipped, self.walking = (zero() for _ in range(5))
+        self.T_sum, self.E_sum, self.steps, self.at_t_max, self.u_clipped, self.walking = (zero() for _ in range(6))
 
     def law_time(self) -> torch.Tensor:
         """[N] [s] the LIP law's step time for each world's current step, from its start state."""
@@ -105,6 +109,7 @@ class _StepTimeLaw:
         pl, cfg = self.planner, self.planner.cfg
         T, started = self.law_time(), self.started()
         self.T_sum += torch.where(started, T, torch.zeros_like(T)).sum()
+        self.E_sum += torch.where(started, pl.energy_plus, torch.zeros_like(T)).sum()
         self.steps += started.sum()
         self.at_t_max += (started & (T >= cfg.t_max - 1e-6)).sum()
         self.u_clipped += (~pl.standing & (pl.u_des.abs() >= cfg.u_max - 1e-6)).sum()
@@ -113,10 +118,10 @@ class _StepTimeLaw:
     def summary(self) -> str:
         steps = max(float(self.steps), 1.0)
         return (f"LIP-law T {float(self.T_sum) / steps:.3f} s ({100.0 * float(self.at_t_max) / steps:.0f} % at "
-                f"t_max, {int(self.steps)} steps)  u_des at clip {100.0 * float(self.u_clipped) / max(float(self.walking), 1.0):.0f} %")
+                f"t_max, {int(self.steps)} steps)  E+ {float(self.E_sum) / steps:.2f} (E* {self.planner.cfg.E_star:g})  u_des at clip {100.0 * float(self.u_clipped) / max(float(self.walking), 1.0):.0f} %")
 
     def zero_(self) -> None:
-        for buf in (self.T_sum, self.steps, self.at_t_max, self.u_clipped, self.walking):
+        for buf in (self.T_sum, self.E_sum, self.steps, self.at_t_max, self.u_clipped, self.walking):
             buf.zero_()
 
 
