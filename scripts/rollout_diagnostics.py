@@ -79,9 +79,8 @@ class _StepTimeLaw:
     are left out. Sums over the current window, 0-d tensors updated with tensor operations only:
     ``T_sum`` [s], ``E_sum`` [m^2/s^2] (the planner's orbital energy of the measured start state,
     ``energy_plus``, against its target ``E_star``), ``steps``, ``at_t_max`` (steps whose law time
-    is clamped at ``t_max``),
-    ``u_clipped`` (world-steps whose ``|u_des|`` is at ``u_max``), ``walking`` (world-steps of
-    worlds that are not standing).
+    is clamped at ``t_max``), ``u_clipped`` (world-steps whose ``|u_des|`` is at ``u_max``),
+    ``walking`` (world-steps of worlds that are not standing).
     """
 
     def __init__(self, env):
@@ -117,8 +116,10 @@ class _StepTimeLaw:
 
     def summary(self) -> str:
         steps = max(float(self.steps), 1.0)
+        clipped = 100.0 * float(self.u_clipped) / max(float(self.walking), 1.0)
         return (f"LIP-law T {float(self.T_sum) / steps:.3f} s ({100.0 * float(self.at_t_max) / steps:.0f} % at "
-                f"t_max, {int(self.steps)} steps)  E+ {float(self.E_sum) / steps:.2f} (E* {self.planner.cfg.E_star:g})  u_des at clip {100.0 * float(self.u_clipped) / max(float(self.walking), 1.0):.0f} %")
+                f"t_max, {int(self.steps)} steps)  E+ {float(self.E_sum) / steps:.2f} "
+                f"(E* {self.planner.cfg.E_star:g})  u_des at clip {clipped:.0f} %")
 
     def zero_(self) -> None:
         for buf in (self.T_sum, self.E_sum, self.steps, self.at_t_max, self.u_clipped, self.walking):

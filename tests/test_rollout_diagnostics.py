@@ -59,7 +59,7 @@ def test_the_step_time_law_reproduces_the_proposed_planners_step_times(load_scri
         law = diagnostics._StepTimeLaw(env)
         env.reset()
         actions = torch.zeros(env.num_envs, env.num_actions)
-        compared = 0
+        compared, law_differs = 0, False
         for _ in range(45):  # 0.9 s: every world's first step (T_init = 0.4 s) ends, the next starts
             env.step(actions)
             law.observe()
@@ -69,6 +69,8 @@ def test_the_step_time_law_reproduces_the_proposed_planners_step_times(load_scri
                 torch.testing.assert_close(law.law_time()[started], T_s, rtol=0, atol=1e-5)
             else:
                 assert torch.all(T_s == fixed)
+                law_differs |= bool((law.law_time()[started] - fixed).abs().gt(0.05).any())
             compared += int(started.sum())
         assert compared >= 1 and int(law.steps) == compared
+        assert fixed is None or law_differs  # the law reads these steps apart from the 0.4 s they got
         assert 0 <= int(law.u_clipped) <= int(law.walking) <= 45 * env.num_envs
