@@ -84,6 +84,9 @@ class _StepTimeLaw:
     """
 
     def __init__(self, env):
+        from robot_rl.references.lip import step_time  # robot_rl is imported after argument parsing
+
+        self._step_time = step_time
         self.planner = env.reference.planner
         # a reset's first step starts on the episode's first control step (at t = step_dt), where
         # any later step starts at least T_init or fixed_step_time after it
@@ -93,10 +96,8 @@ class _StepTimeLaw:
 
     def law_time(self) -> torch.Tensor:
         """[N] [s] the LIP law's step time for each world's current step, from its start state."""
-        from robot_rl.references.lip import step_time
-
         pl, cfg = self.planner, self.planner.cfg
-        return step_time(pl.x_start, pl.v_start * cfg.z0, cfg.eps * pl.l_des, pl.z_lip, cfg.g, cfg.t_min,
+        return self._step_time(pl.x_start, pl.v_start * cfg.z0, cfg.eps * pl.l_des, pl.z_lip, cfg.g, cfg.t_min,
                          cfg.t_max, cfg.unreachable_step_time)
 
     def started(self) -> torch.Tensor:
