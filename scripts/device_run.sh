@@ -49,7 +49,8 @@
 # DISTILL_BENCH=1: also a distillation iteration at 4096 (GraphedDistillation vs rsl-rl's). SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
-# (RUN_DIR=<folder> reads them from elsewhere: tests/test_device_run.py).
+# (RUN_DIR=<folder> reads them from elsewhere: tests/test_device_run.py). On a warm machine RUN_DIR may
+# also name a pipeline folder an earlier call left there, e.g. a fork's /root/forks_<variant>/<name>.
 # (scripts/device_continue_each.sh resumes several such pipelines, e.g. two variants' second seeds, in one call)
 # VARIANT=fixed_T|no_momentum: start (and continue) an ablation's pipeline in its own folder on the
 # device; keep its parts apart too (e.g. .device/run_fixed_T, carried and read with RUN_DIR).
@@ -119,7 +120,12 @@ unpack_parts() {  # unpack_parts <parts folder> <destination>: rejoin returned p
   # fails, saying why, on missing or broken parts: a caller that went on would train a new run
   local first z=""  # parts packed before the ninth session are a plain tar, later ones gzip
   first=$(ls "$1"/pipeline.tar.part.* 2>/dev/null | head -n 1)
-  [ -n "$first" ] || { echo "no pipeline.tar.part.* in $1 (carry the folder a call returned them in)"; return 1; }
+  if [ -z "$first" ] && [ -f "$1/pipeline.json" ]; then
+    # a pipeline folder an earlier call left on this warm machine (e.g. /root/forks_fixed_T/<fork>):
+    # its parts went back with that call, the folder itself is still here
+    cp -r "${1%/}" "$2/" && return 0
+  fi
+  [ -n "$first" ] || { echo "no pipeline.tar.part.* in $1 (carry the folder a call returned them in, or name a pipeline folder on this machine)"; return 1; }
   [ "$(head -c 2 "$first" | od -An -tx1 | tr -d ' \n')" = 1f8b ] && z=-z
   cat "$1"/pipeline.tar.part.* | tar -x $z -f - -C "$2" \
     || { echo "could not unpack the carried parts in $1 (carry the folder a call returned them in)"; return 1; }
@@ -246,7 +252,10 @@ else
   TEACHER_S=${3:?}; DISTILL_S=${4:-}; FINETUNE_S=${5:-}
   # broken or missing parts end the call here: a continue without its pipeline would start a new one
   carried=${RUN_DIR:-.device/run}
-  mkdir -p $PL_ROOT && unpack_parts "$carried" $PL_ROOT || exit 2
+  # PL_ROOT holds this pipeline alone: on a warm machine an earlier call's pipeline (e.g. a fork's
+  # parent) would otherwise be the folder found below
+  rm -rf $W/unpacked && mkdir -p $W/unpacked && unpack_parts "$carried" $W/unpacked || exit 2
+  rm -rf $PL_ROOT && mv $W/unpacked $PL_ROOT
   folder=$(ls -d $PL_ROOT/*/ 2>/dev/null | head -n 1)
   [ -n "$folder" ] || { echo "the parts in $carried hold no pipeline folder"; exit 2; }
   best=$(python - "$folder" <<'PY'
@@ -303,6 +312,7 @@ PY
   if [ -n "${FORK_CHECKPOINT:-}" ]; then  # what follows (rollout, packing) is the fork's
     folder=$(ls -d $W/forks_$VARIANT/*/ 2>/dev/null | head -n 1)
     [ -n "$folder" ] || { echo "the fork made no pipeline folder: see train.log"; tail -n 20 $W/train.log; exit 2; }
+    echo "the fork's pipeline on this machine: $folder (RUN_DIR=$folder continues it while the machine is warm)"
   fi
   # does the teacher's MEAN action walk? (distillation clones it; the fourth session's teacher
   # walked only with its sampling noise): DIAG_ENVS worlds, DIAG_S s, deterministic, then with its own std

@@ -317,5 +317,22 @@ def test_continue_forks_a_teacher_from_a_checkpoint_under_a_new_seed(tmp_path):
     again = _run(["continue", "200", "20"], tmp_path / "w2", tmp_path / "out3", run_dir=carried,
                  VARIANT="fixed_T", FORK_CHECKPOINT=ckpt, EXTRA_OVERRIDES="seed=4", DIAG_TIMEOUT_S="400")
     assert again.returncode == 0, again.stdout[-2000:] + again.stderr[-2000:]
-    (second_run, _), = _parts_runs(tmp_path / "out3").items()
+    (second_run, (second_ckpt,)), = _parts_runs(tmp_path / "out3").items()
     assert "_fixed_T_seed4_fork/teacher/" in second_run
+    # a third call on the warm machine trains that fork on from the folder it left there, nothing
+    # carried, although the machine also holds the parent pipeline (unpacked for the forks)
+    fork_folder, = (tmp_path / "w2" / "forks_fixed_T").iterdir()
+    assert f"RUN_DIR={fork_folder}" in again.stdout
+    resumed = _run(["continue", "200", "20"], tmp_path / "w2", tmp_path / "out4", run_dir=fork_folder,
+                   VARIANT="fixed_T", DIAG_TIMEOUT_S="400")
+    assert resumed.returncode == 0, resumed.stdout[-2000:] + resumed.stderr[-2000:]
+    (resumed_run, (resumed_ckpt,)), = _parts_runs(tmp_path / "out4").items()
+    assert resumed_run == second_run
+    assert int(resumed_ckpt[len("model_"):-3]) > int(second_ckpt[len("model_"):-3])
+    # and a fourth from where the third left it: the pipeline folder the continue itself trained in
+    trained_in = tmp_path / "w2" / "pl_fixed_T" / fork_folder.name
+    again_on = _run(["continue", "200", "20"], tmp_path / "w2", tmp_path / "out5", run_dir=trained_in,
+                    VARIANT="fixed_T", DIAG_TIMEOUT_S="400")
+    assert again_on.returncode == 0, again_on.stdout[-2000:] + again_on.stderr[-2000:]
+    (last_run, (last_ckpt,)), = _parts_runs(tmp_path / "out5").items()
+    assert last_run == second_run and int(last_ckpt[len("model_"):-3]) > int(resumed_ckpt[len("model_"):-3])
