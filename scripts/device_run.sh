@@ -50,7 +50,8 @@
 # Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
 # (RUN_DIR=<folder> reads them from elsewhere: tests/test_device_run.py). On a warm machine RUN_DIR may
-# also name a pipeline folder an earlier call left there, e.g. a fork's /root/forks_<variant>/<name>.
+# also name a pipeline folder an earlier call left there: a fork's /root/forks_<variant>/<name>, or
+# /root/pl_<variant>/<name>, where the last continue trained.
 # (scripts/device_continue_each.sh resumes several such pipelines, e.g. two variants' second seeds, in one call)
 # VARIANT=fixed_T|no_momentum: start (and continue) an ablation's pipeline in its own folder on the
 # device; keep its parts apart too (e.g. .device/run_fixed_T, carried and read with RUN_DIR).
