@@ -13,8 +13,9 @@ reward the worlds earned per second of the window (the sum of their control-step
 maximises, with its CLF term apart), the step time the LIP law gives the window's steps from their
 start states (what the proposed planner would have chosen; a fixed-T checkpoint's steps read against
 it) with the share clamped at ``t_max`` and the mean orbital energy those steps started with (the
-planner's ``energy_plus``, beside its target ``E_star``), and the share of world-steps whose
-``u_des`` sits at its ``u_max`` clip; at the end the terminations counted and the reward per second
+planner's ``energy_plus``, beside its target ``E_star``), the share of world-steps whose
+``u_des`` sits at its ``u_max`` clip and the footholds the stance index advanced per step (1: one
+stone a step; 0.5: two steps per stone); at the end the terminations counted and the reward per second
 over the whole rollout. Two behaviours of one task compare on it: which earns more per second is the
 one PPO's per-step objective prefers, however long each one's episodes run. ``key=value`` arguments
 override the checkpoint's run config (e.g. solver settings, to see their effect on a walking
@@ -80,7 +81,9 @@ class _StepTimeLaw:
     ``T_sum`` [s], ``E_sum`` [m^2/s^2] (the planner's orbital energy of the measured start state,
     ``energy_plus``, against its target ``E_star``), ``steps``, ``at_t_max`` (steps whose law time
     is clamped at ``t_max``), ``u_clipped`` (world-steps whose ``|u_des|`` is at ``u_max``),
-    ``walking`` (world-steps of worlds that are not standing).
+    ``walking`` (world-steps of worlds that are not standing), ``stones`` (how many footholds the
+    stance index advanced over the ``stone_steps`` steps whose previous step's stance index is known:
+    1 a step walks one stone per step, 0.5 two steps per stone).
     """
 
     def __init__(self, env):
@@ -93,6 +96,11 @@ class _StepTimeLaw:
         self._first_step_until = 1.5 * env.step_dt
         zero = lambda: torch.zeros((), device=env.device)  # noqa: E731
         self.T_sum, self.E_sum, self.steps, self.at_t_max, self.u_clipped, self.walking = (zero() for _ in range(6))
+        self.stones, self.stone_steps = zero(), zero()
+        # [N] each world's stance index when its current step began, and whether that step was
+        # walked (a standing world's or a new episode's steps give no advance to count)
+        self._index_at_start = torch.zeros(env.num_envs, dtype=torch.long, device=env.device)
+        self._index_known = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
 
     def law_time(self) -> torch.Tensor:
         """[N] [s] the LIP law's step time for each world's current step, from its start state."""
@@ -114,16 +122,26 @@ class _StepTimeLaw:
         self.at_t_max += (started & (T >= cfg.t_max - 1e-6)).sum()
         self.u_clipped += (~pl.standing & (pl.u_des.abs() >= cfg.u_max - 1e-6)).sum()
         self.walking += (~pl.standing).sum()
+        counted = started & self._index_known
+        advance = pl.stance_index - self._index_at_start
+        self.stones += torch.where(counted, advance, torch.zeros_like(advance)).sum()
+        self.stone_steps += counted.sum()
+        # a new step, or an episode's first (after a reset the old episode's index means nothing)
+        begins = pl.foot_switch | (pl.t_step_start <= self._first_step_until)
+        self._index_at_start = torch.where(begins, pl.stance_index, self._index_at_start)
+        self._index_known = torch.where(begins, ~pl.standing, self._index_known)
 
     def summary(self) -> str:
         steps = max(float(self.steps), 1.0)
         clipped = 100.0 * float(self.u_clipped) / max(float(self.walking), 1.0)
         return (f"LIP-law T {float(self.T_sum) / steps:.3f} s ({100.0 * float(self.at_t_max) / steps:.0f} % at "
                 f"t_max, {int(self.steps)} steps)  E+ {float(self.E_sum) / steps:.2f} "
-                f"(E* {self.planner.cfg.E_star:g})  u_des at clip {clipped:.0f} %")
+                f"(E* {self.planner.cfg.E_star:g})  u_des at clip {clipped:.0f} %  "
+                f"stones a step {float(self.stones) / max(float(self.stone_steps), 1.0):.2f}")
 
     def zero_(self) -> None:
-        for buf in (self.T_sum, self.E_sum, self.steps, self.at_t_max, self.u_clipped, self.walking):
+        for buf in (self.T_sum, self.E_sum, self.steps, self.at_t_max, self.u_clipped, self.walking, self.stones,
+                    self.stone_steps):
             buf.zero_()
 
 

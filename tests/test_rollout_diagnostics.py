@@ -74,3 +74,43 @@ def test_the_step_time_law_reproduces_the_proposed_planners_step_times(load_scri
         assert compared >= 1 and int(law.steps) == compared
         assert fixed is None or law_differs  # the law reads these steps apart from the 0.4 s they got
         assert 0 <= int(law.u_clipped) <= int(law.walking) <= 45 * env.num_envs
+
+
+def test_the_stone_count_advances_per_step_and_forgets_an_ended_episode(load_script):
+    """Hand-made planner states: the counter must add each walked step's stance-index advance, count
+    neither a new episode's first step nor a standing world's, and start a reset world's count from
+    the new episode's stone, not the old episode's."""
+    from types import SimpleNamespace
+
+    from robot_rl.references.planner import PlannerConfig
+
+    diagnostics = load_script("rollout_diagnostics")
+    n = 2
+    full = lambda v, dtype=torch.float32: torch.full((n,), v, dtype=dtype)  # noqa: E731
+    planner = SimpleNamespace(cfg=PlannerConfig(), x_start=full(-0.1), v_start=full(0.3), l_des=full(0.3),
+                              z_lip=full(0.72), energy_plus=full(0.1), u_des=full(0.0))
+    env = SimpleNamespace(reference=SimpleNamespace(planner=planner), step_dt=0.02, device="cpu", num_envs=n)
+    law = diagnostics._StepTimeLaw(env)
+
+    def control_step(index, switch, step_started_at, standing=(False, False)):
+        planner.stance_index = torch.tensor(index)
+        planner.foot_switch = torch.tensor(switch)
+        planner.t_step_start = torch.tensor(step_started_at)
+        planner.standing = torch.tensor(standing)
+        law.observe()
+
+    control_step([0, 0], [True, True], [0.02, 0.02])      # both episodes' first step: not counted
+    control_step([0, 0], [False, False], [0.02, 0.02])
+    control_step([1, 2], [True, True], [0.42, 0.42])      # one stone, two stones
+    assert (int(law.stones), int(law.stone_steps)) == (3, 2)
+    control_step([1, 0], [False, False], [0.42, 0.02])    # world 1 reset: its first step, no switch flagged
+    control_step([1, 1], [True, True], [0.82, 0.42])      # world 0 on the same stone; world 1 from 0 to 1
+    assert (int(law.stones), int(law.stone_steps)) == (4, 4)
+    control_step([2, 1], [True, False], [1.22, 0.42], standing=(True, False))  # a standing world's step
+    control_step([3, 1], [True, False], [1.62, 0.42])     # its next step: the advance before it is unknown
+    assert (int(law.stones), int(law.stone_steps)) == (4, 4)
+    control_step([4, 2], [True, True], [2.02, 0.82])
+    assert (int(law.stones), int(law.stone_steps)) == (6, 6)
+    assert "stones a step 1.00" in law.summary()
+    law.zero_()
+    assert "stones a step 0.00" in law.summary() and int(law.stone_steps) == 0
