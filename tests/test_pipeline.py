@@ -87,6 +87,13 @@ def test_iterations_of_a_call_killed_before_it_recorded_get_a_session_of_their_o
     run_pipeline(PipelineCfg(resume=str(folder), common=common, stage_overrides={"teacher": ["max_time_s=0"]}))
     teacher = json.loads((folder / "pipeline.json").read_text())["stages"]["teacher"]
     assert [s["iterations"] for s in teacher["sessions"]][-1] == [3, 4]
+    # a stage closed by its spent budget after another killed call: those iterations get theirs too
+    train(resolve_train_cfg([], [f"resume={run_dir}", "agent.max_iterations=6", "device=cpu"]))
+    run_pipeline(PipelineCfg(resume=str(folder), common=common, stage_budget_s={"teacher": 0.0},
+                             stage_overrides={"distill": ["max_time_s=0"]}))
+    teacher = json.loads((folder / "pipeline.json").read_text())["stages"]["teacher"]
+    assert teacher["status"] == "done" and teacher["iterations"] == 6
+    assert teacher["sessions"][-1]["iterations"] == [4, 6] and "unrecorded" in teacher["sessions"][-1]
 
 
 def test_time_budgets_stop_or_close_a_stage(tmp_path):

@@ -376,8 +376,11 @@ def run_pipeline(cfg: PipelineCfg) -> Path:
             entry["from_teacher"] = str(teacher)
         budget = cfg.stage_budget_s.get(stage)
         if budget is not None and budget <= 0 and own_checkpoint is not None:
-            # a spent budget closes a stage that has a checkpoint without building its env again
-            _record_final(entry, entry["run_dir"])
+            # a spent budget closes a stage that has a checkpoint without building its env again; a
+            # killed call's iterations past the record still get their (unrecorded) session
+            recorded_iterations = entry.get("iterations", 0)
+            if _record_final(entry, entry["run_dir"]) > recorded_iterations:
+                _record_unrecorded(entry, stage, recorded_iterations, entry["iterations"])
             why = completion_gate(cfg, stage, entry)
             if why is not None:
                 return _keep_open(manifest, stage, entry, why, folder)
