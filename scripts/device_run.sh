@@ -35,6 +35,8 @@
 # <call-seconds> must end inside the device tool's limit (600 s, less what ran before the script, e.g.
 # the install): a training still running PACK_RESERVE_S (30) before it is stopped, its last checkpoint
 # packed, and the call exits 4 (a call the tool kills returns nothing).
+# continue cuts stage budgets that would run past that point (less BUDGET_MARGIN_S, 20, for the
+# stage changes), so a stage stops itself, saved and recorded.
 # REOPEN=<stage>: continue trains that closed stage on (its later stages start again from it).
 # FORK_CHECKPOINT=<model_<k>.pt> with EXTRA_OVERRIDES="seed=<n>": continue branches a new pipeline
 # from that teacher checkpoint of the carried one (robot-rl pipeline fork=...; a file in the tree, or
@@ -287,6 +289,20 @@ PY
     grep -E '"(ok|max_weight_diff|max_weight_change|captured)"' "$OUT/gpu_check.json" || tail -n 20 $W/gpu_check.log
   fi
   echo "env variant of the run: '${best:-default}'"
+  # the stages' budgets count from the pipeline's start, some seconds into this script, and the guard
+  # stops a training PACK_RESERVE_S before the call's end, losing what it trained since its last
+  # checkpoint and the session's record (the forty-third session's `continue 150 110`): budgets
+  # that would outrun the guard are cut to fit, the last given one first
+  room=$(( $(left) - ${PACK_RESERVE_S:-30} - ${BUDGET_MARGIN_S:-20} ))
+  excess=$(( TEACHER_S + ${DISTILL_S:-0} + ${FINETUNE_S:-0} - room ))
+  if [ "$excess" -gt 0 ]; then
+    echo "stage budgets $TEACHER_S ${DISTILL_S:--} ${FINETUNE_S:--} s outrun the call's $room s left for training: cut by $excess s"
+    for stage in FINETUNE_S DISTILL_S TEACHER_S; do
+      [ -n "${!stage}" ] && [ "$excess" -gt 0 ] || continue
+      cut=$(( ${!stage} < excess ? ${!stage} : excess ))
+      printf -v "$stage" '%s' $(( ${!stage} - cut )); excess=$(( excess - cut ))
+    done
+  fi
   if [ -z "$DISTILL_S" ]; then budgets="teacher.max_time_s=$TEACHER_S"
   elif [ -z "$FINETUNE_S" ]; then budgets="teacher.budget_s=$TEACHER_S distill.max_time_s=$DISTILL_S"
   else budgets="teacher.budget_s=$TEACHER_S distill.budget_s=$DISTILL_S finetune.budget_s=$FINETUNE_S"; fi

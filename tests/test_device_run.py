@@ -329,10 +329,13 @@ def test_continue_forks_a_teacher_from_a_checkpoint_under_a_new_seed(tmp_path):
     (resumed_run, (resumed_ckpt,)), = _parts_runs(tmp_path / "out4").items()
     assert resumed_run == second_run
     assert int(resumed_ckpt[len("model_"):-3]) > int(second_ckpt[len("model_"):-3])
-    # and a fourth from where the third left it: the pipeline folder the continue itself trained in
+    # and a fourth from where the third left it: the pipeline folder the continue itself trained in,
+    # with a budget past the call's end, which the script cuts so that the training stops itself
+    # (rc 0, saved) before the guard would kill it (rc 4)
     trained_in = tmp_path / "w2" / "pl_fixed_T" / fork_folder.name
-    again_on = _run(["continue", "200", "20"], tmp_path / "w2", tmp_path / "out5", run_dir=trained_in,
+    again_on = _run(["continue", "120", "500"], tmp_path / "w2", tmp_path / "out5", run_dir=trained_in,
                     VARIANT="fixed_T", DIAG_TIMEOUT_S="400")
     assert again_on.returncode == 0, again_on.stdout[-2000:] + again_on.stderr[-2000:]
+    assert "stage budgets 500 - - s outrun the call's" in again_on.stdout
     (last_run, (last_ckpt,)), = _parts_runs(tmp_path / "out5").items()
     assert last_run == second_run and int(last_ckpt[len("model_"):-3]) > int(resumed_ckpt[len("model_"):-3])
