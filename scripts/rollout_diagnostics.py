@@ -108,10 +108,14 @@ class _StepTimeLaw:
         return self._step_time(pl.x_start, pl.v_start * cfg.z0, cfg.eps * pl.l_des, pl.z_lip, cfg.g, cfg.t_min,
                          cfg.t_max, cfg.unreachable_step_time)
 
+    def in_first_step(self) -> torch.Tensor:
+        """[N] bool, worlds on their episode's first step (begun by the reset, not by a foot switch)."""
+        return self.planner.t_step_start <= self._first_step_until
+
     def started(self) -> torch.Tensor:
         """[N] bool, worlds whose step started on this control step, not standing, not a reset's first."""
         pl = self.planner
-        return pl.foot_switch & ~pl.standing & (pl.t_step_start > self._first_step_until)
+        return pl.foot_switch & ~pl.standing & ~self.in_first_step()
 
     def observe(self) -> None:
         pl, cfg = self.planner, self.planner.cfg
@@ -127,7 +131,7 @@ class _StepTimeLaw:
         self.stones += torch.where(counted, advance, torch.zeros_like(advance)).sum()
         self.stone_steps += counted.sum()
         # a new step, or an episode's first (after a reset the old episode's index means nothing)
-        begins = pl.foot_switch | (pl.t_step_start <= self._first_step_until)
+        begins = pl.foot_switch | self.in_first_step()
         self._index_at_start = torch.where(begins, pl.stance_index, self._index_at_start)
         self._index_known = torch.where(begins, ~pl.standing, self._index_known)
 
