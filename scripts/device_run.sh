@@ -16,6 +16,11 @@
 #       baseline's stones stage from its flat stage. EVAL_S=<seconds>: keep that long at the end for
 #       the Table I evaluation of the run's last checkpoint (EVAL_ENVS, EVAL_TERRAINS, ...); its
 #       tables land in <run>/eval inside the returned parts.
+#   EVAL_CHECKPOINTS="<label>=<model_N.pt> ..." EVAL_ENVS=4096 bash scripts/device_run.sh eval <call-seconds>
+#       the Table I evaluation (EVAL_TERRAINS, EVAL_DIFFICULTIES, ...) of checkpoints carried in the
+#       tree, each beside its run's config.yaml (e.g. .device/eval_<name>/{config.yaml,model_N.pt}, a
+#       few MB where a pipeline's parts would not fit beside the stack's); the tables come back as
+#       eval_results.json and eval_table.md.
 #   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> [<finetune_s>]]
 #       the carried pipeline (.device/run/pipeline.tar.part.*, as the last call returned them)
 #       resumes. With teacher_s alone the teacher trains that long more and stays open. With
@@ -60,8 +65,8 @@
 set -u
 export PYTHONPATH=/root/site:$PWD PYTHONUNBUFFERED=1
 python -c "import mujoco_warp, rsl_rl, gymnasium" 2>/dev/null || { echo "NO_STACK: make the bootstrap calls first and start the work call with bash scripts/device_install.sh (docs/device/README.md)"; exit 3; }
-PHASE=${1:?start, continue or train}; CALL_S=${2:?call seconds}
-case "$PHASE" in start|continue|train) ;; *) echo "the phase must be start, continue or train, got '$PHASE'"; exit 2;; esac
+PHASE=${1:?start, continue, train or eval}; CALL_S=${2:?call seconds}
+case "$PHASE" in start|continue|train|eval) ;; *) echo "the phase must be start, continue, train or eval, got '$PHASE'"; exit 2;; esac
 T0=$(date +%s)
 left() { echo $(( CALL_S - ($(date +%s) - T0) )); }
 nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader
@@ -134,10 +139,13 @@ unpack_parts() {  # unpack_parts <parts folder> <destination>: rejoin returned p
     || { echo "could not unpack the carried parts in $1 (carry the folder a call returned them in)"; return 1; }
 }
 
-table1_eval() {  # table1_eval <label>=<checkpoint or run> <destination>: the Table I evaluation
+table1_eval() {  # table1_eval "<label>=<checkpoint or run> ..." <destination>: the Table I evaluation
   # (EVAL_ENVS worlds per case, EVAL_TERRAINS, EVAL_DIFFICULTIES, EVAL_MAX_TIME_S, EVAL_SEEDS) until 40 s before
   # the deadline, its tables copied to <destination>, which travels inside the returned parts
-  timeout $(( $(left) - 40 )) python -m robot_rl evaluate "$1" --num-envs $EVAL_ENVS \
+  # (several checkpoints, split on spaces, share the cases' courses). An earlier call's tables on a
+  # warm machine go first, so a failed evaluation copies none
+  rm -rf $W/eval
+  timeout $(( $(left) - 40 )) python -m robot_rl evaluate $1 --num-envs $EVAL_ENVS \
     --max-time-s ${EVAL_MAX_TIME_S:-60} --terrains ${EVAL_TERRAINS:-flat height up_stairs down_stairs} \
     ${EVAL_DIFFICULTIES:+--difficulties $EVAL_DIFFICULTIES} ${EVAL_OVERRIDES:+--override $EVAL_OVERRIDES} \
     ${EVAL_SEEDS:+--seed $EVAL_SEEDS} \
@@ -155,7 +163,22 @@ unpack_run() {  # unpack_run <parts folder> <run name>: the returned parts of a 
   echo "$run"
 }
 
-if [ "$PHASE" = train ]; then
+if [ "$PHASE" = eval ]; then
+  # checkpoints carried in the tree, evaluated as Table I's cells; nothing trains, nothing is packed
+  [ -n "${EVAL_CHECKPOINTS:-}" ] || { echo "eval: name the checkpoints, EVAL_CHECKPOINTS=\"<label>=<model_N.pt> ...\""; exit 2; }
+  for item in $EVAL_CHECKPOINTS; do
+    ckpt=${item#*=}
+    [ -f "$ckpt" ] || { echo "eval: no checkpoint $ckpt (carry its folder)"; exit 2; }
+    [ -f "$(dirname "$ckpt")/config.yaml" ] || { echo "eval: no config.yaml beside $ckpt (copy its run's)"; exit 2; }
+  done
+  table1_eval "$EVAL_CHECKPOINTS" $W/eval_tables
+  tail -n 12 $W/eval.log
+  return_warp_cache
+  [ -f $W/eval_tables/results.json ] || { echo "eval: no tables came out (the log's tail is above)"; exit 5; }
+  cp $W/eval_tables/results.json "$OUT/eval_results.json" && cp $W/eval_tables/table.md "$OUT/eval_table.md"
+  cat "$OUT/eval_table.md"
+  exit 0
+elif [ "$PHASE" = train ]; then
   # one training run outside the pipeline (the end-to-end baseline): RUN_NAME names it, TRAIN_ARGS
   # are `robot-rl train`'s arguments for a new run; carried parts (RUN_DIR, default
   # .device/run_<RUN_NAME>) resume it instead. It trains until the call's deadline.

@@ -27,7 +27,9 @@ def _carry(tmp_path, name, parts):
 
 def _run(phase_args, work, out, run_dir=None, **extra_env):
     env = dict(os.environ, SKIP_BENCH="1", NUM_ENVS="2", EVAL_ENVS="2", DIAG_S="0.5", DIAG_ENVS="2",
-               DIAG_TIMEOUT_S="60", WORK_DIR=str(work), OUT=str(out), ROBOT_RL_DEVICE="cpu")
+               DIAG_TIMEOUT_S="60", WORK_DIR=str(work), OUT=str(out), ROBOT_RL_DEVICE="cpu",
+               # not the checkout's .device/warp_cache.tgz (the GPU machine's kernels) into ~/.cache
+               WARP_CACHE_IN=str(work.parent / "no_warp_cache.tgz"))
     env.update(extra_env)
     # without RUN_DIR the script resumes .device/run_<RUN_NAME> of the checkout, which holds the real
     # device runs: a new run gets an empty folder instead
@@ -339,3 +341,29 @@ def test_continue_forks_a_teacher_from_a_checkpoint_under_a_new_seed(tmp_path):
     assert "stage budgets 500 - - s outrun the call's" in again_on.stdout
     (last_run, (last_ckpt,)), = _parts_runs(tmp_path / "out5").items()
     assert last_run == second_run and int(last_ckpt[len("model_"):-3]) > int(resumed_ckpt[len("model_"):-3])
+
+
+@pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
+def test_eval_phase_returns_the_tables_of_two_carried_checkpoints(tmp_path):
+    """The eval phase on the shipped student and baseline (2 worlds, one level-0 flat case): both in
+    one table; a checkpoint not carried, or carried without its config, is refused before anything runs."""
+    student = ROOT / "policies" / "g1_stones_student_finetuned" / "model_5981.pt"
+    baseline = ROOT / "policies" / "g1_stones_baseline" / "model_2469.pt"
+    cases = dict(EVAL_TERRAINS="flat", EVAL_DIFFICULTIES="easy=0", EVAL_MAX_TIME_S="2")
+    done = _run(["eval", "300"], tmp_path / "w1", tmp_path / "out1",
+                EVAL_CHECKPOINTS=f"student={student} baseline={baseline}", **cases)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    results = json.loads((tmp_path / "out1" / "eval_results.json").read_text())
+    assert results["columns"] == ["student", "baseline"] and results["rows"] == ["Flat (easy)"]
+    assert all(d["num_envs"] == 2 for d in results["details"])
+    assert "| Flat (easy) |" in (tmp_path / "out1" / "eval_table.md").read_text()
+    lone = tmp_path / "lone"
+    lone.mkdir()
+    shutil.copy(student, lone / student.name)
+    for checkpoints, says in ((f"x={tmp_path / 'missing.pt'}", "no checkpoint"),
+                              (f"x={lone / student.name}", "no config.yaml beside")):
+        refused = _run(["eval", "300"], tmp_path / "w2", tmp_path / "out2", EVAL_CHECKPOINTS=checkpoints, **cases)
+        assert refused.returncode == 2 and says in refused.stdout, refused.stdout[-2000:]
+        assert not (tmp_path / "w2" / "eval.log").exists()
+    unnamed = _run(["eval", "300"], tmp_path / "w3", tmp_path / "out3", **cases)
+    assert unnamed.returncode == 2 and "EVAL_CHECKPOINTS" in unnamed.stdout
