@@ -18,8 +18,10 @@
 #       tables land in <run>/eval inside the returned parts.
 #   EVAL_CHECKPOINTS="<label>=<model_N.pt> ..." EVAL_ENVS=4096 bash scripts/device_run.sh eval <call-seconds>
 #       the Table I evaluation (EVAL_TERRAINS, EVAL_DIFFICULTIES, ...) of checkpoints carried in the
-#       tree, each beside its run's config.yaml (e.g. .device/eval_<name>/{config.yaml,model_N.pt}, a
-#       few MB where a pipeline's parts would not fit beside the stack's); the tables come back as
+#       tree, each beside its run's config.yaml, and for a pipeline's stage with the pipeline.json
+#       above its run, which the evaluation records as the column's provenance (e.g.
+#       .device/eval_<name>/<pipeline>/{pipeline.json,finetune/<run>/{config.yaml,model_N.pt}}: a few
+#       MB where a pipeline's parts would not fit beside the stack's); the tables come back as
 #       eval_results.json and eval_table.md.
 #   bash scripts/device_run.sh continue <call-seconds> <teacher_s> [<distill_s> [<finetune_s>]]
 #       the carried pipeline (.device/run/pipeline.tar.part.*, as the last call returned them)
