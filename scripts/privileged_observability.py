@@ -163,15 +163,16 @@ def report(label: str, fit: dict, test: dict, mlp_steps: int, seed: int, hidden=
         lines.append(f"{label}  phase from student, {name:5s}  R2 sin {s['r2_sin']:.3f} cos {s['r2_cos']:.3f}  "
                      f"phase error median {s['err_median']:.3f} p90 {s['err_p90']:.3f} cycles")
     stones = mlp(fit["student"], fit["stones"], test["student"], mlp_steps, seed, hidden)
-    r, k = r2_varying(stones, test["stones"])
-    lines.append(f"{label}  stones from student, mlp  R2 {r:.3f} (the {k} of 6 values that vary)")
+    r, varying = r2_varying(stones, test["stones"])
+    lines.append(f"{label}  stones from student, mlp  R2 {r:.3f} (the {varying} of {test['stones'].shape[1]} "
+                 "values that vary)")
     for name, inputs in ACTION_INPUTS:
-        def x(d):
-            return torch.cat([d[k] for k in inputs], dim=1)
-        pred = mlp(x(fit), fit["action"], x(test), mlp_steps, seed, hidden)
+        x_fit = torch.cat([fit[term] for term in inputs], dim=1)
+        x_test = torch.cat([test[term] for term in inputs], dim=1)
+        pred = mlp(x_fit, fit["action"], x_test, mlp_steps, seed, hidden)
         mse = float(((pred - test["action"]) ** 2).mean())
-        r, k = r2_varying(pred, test["action"])
-        lines.append(f"{label}  action from {name:14s} mlp  R2 {r:.3f} ({k} actions)  MSE {mse:.4f}")
+        r, varying = r2_varying(pred, test["action"])
+        lines.append(f"{label}  action from {name:14s} mlp  R2 {r:.3f} ({varying} actions)  MSE {mse:.4f}")
     lines.append(f"{label}  ({len(fit['student'])} fit / {len(test['student'])} test samples)")
     return lines
 
