@@ -173,8 +173,7 @@ if [ "$PHASE" = eval ]; then
     [ -f "$ckpt" ] || { echo "eval: no checkpoint $ckpt (carry its folder)"; exit 2; }
     [ -f "$(dirname "$ckpt")/config.yaml" ] || { echo "eval: no config.yaml beside $ckpt (copy its run's)"; exit 2; }
   done
-  table1_eval "$EVAL_CHECKPOINTS" $W/eval_tables
-  tail -n 12 $W/eval.log
+  table1_eval "$EVAL_CHECKPOINTS" $W/eval_tables  # (prints its log's tail if the evaluation fails)
   return_warp_cache
   [ -f $W/eval_tables/results.json ] || { echo "eval: no tables came out (the log's tail is above)"; exit 5; }
   cp $W/eval_tables/results.json "$OUT/eval_results.json" && cp $W/eval_tables/table.md "$OUT/eval_table.md"
