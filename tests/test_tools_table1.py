@@ -120,3 +120,56 @@ def test_a_several_seed_evaluation_counts_its_pooled_worlds(tmp_path):
     data["pooled"] = [{"label": "proposed", "row": r, "num_envs": 128} for r in RATES]
     path.write_text(json.dumps(data))
     assert set(read_column("proposed", str(path)).num_envs.values()) == {128}
+
+
+def test_a_notes_file_gives_each_column_its_note_and_a_note_replaces_an_entry(tmp_path, capsys):
+    proposed = _results(tmp_path / "p.json", "proposed", RATES, _pipeline(1000, 3000))
+    ablation = _results(tmp_path / "t.json", "fixed_T", {r: 1.0 for r in ROWS}, _pipeline(1000, 1000))
+    notes = tmp_path / "notes.yaml"
+    # a folded entry over three lines comes out as one sentence run
+    notes.write_text("fixed_T: >-\n  Its teacher was forked\n  from a plateau.\nproposed: Seed 42.\n")
+    main([f"proposed={proposed}", f"fixed_T={ablation}", "--notes", str(notes)])
+    lines = capsys.readouterr().out.splitlines()
+    assert next(ln for ln in lines if ln.startswith("- **fixed T = 0.4**")).endswith(
+        "of the proposed column's 4000. Its teacher was forked from a plateau.")
+    assert next(ln for ln in lines if ln.startswith("- **proposed**")).endswith(" Seed 42.")
+    main([f"proposed={proposed}", f"fixed_T={ablation}", "--notes", str(notes), "--note", "proposed=Seed 1."])
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("- **proposed**"))
+    assert line.endswith(" Seed 1.") and "Seed 42" not in line
+
+
+@pytest.mark.parametrize("content, message", [
+    ("baseline: a column not in the table\n", "'baseline' is not a column given"),
+    ("- a list\n", "give a mapping of column: text"),
+    ("proposed: ''\n", "must be non-empty text"),
+    ("proposed: [unclosed\n", "not valid YAML"),
+])
+def test_a_bad_notes_file_is_refused_saying_why(tmp_path, capsys, content, message):
+    proposed = _results(tmp_path / "p.json", "proposed", RATES, _pipeline(1000, 3000))
+    notes = tmp_path / "notes.yaml"
+    notes.write_text(content)
+    with pytest.raises(SystemExit):
+        main([f"proposed={proposed}", "--notes", str(notes)])
+    assert message in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main([f"proposed={proposed}", "--notes", str(tmp_path / "missing.yaml")])
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_the_shipped_table_is_rebuilt_from_the_repositorys_files(tmp_path, monkeypatch):
+    """docs/table1.md is what the command at the top of docs/table1_notes.yaml prints from the
+    evaluations and notes in the repository: an edit by hand, or a note changed without the table,
+    fails here (rebuild it with that command)."""
+    import itertools
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    monkeypatch.chdir(root)  # the table names its sources by their paths in the repository
+    lines = Path("docs/table1_notes.yaml").read_text().splitlines()
+    header = [ln[1:].strip() for ln in itertools.takewhile(lambda ln: ln.startswith("#"), lines)]
+    start = next(i for i, ln in enumerate(header) if ln.startswith("robot-rl table1 "))
+    command = " ".join(header[start:]).split()[2:]  # past "robot-rl table1"
+    out = tmp_path / "table1.md"
+    command[command.index("--out") + 1] = str(out)
+    assert main(command) == 0
+    assert out.read_text() == Path("docs/table1.md").read_text()

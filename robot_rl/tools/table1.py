@@ -11,6 +11,11 @@ per column says what trained it (per stage: iterations, cards, commits, dates, f
 manifest the evaluation recorded, or the checkpoint's iteration for a plain run) and what evaluated it
 (worlds per case, card, commit), and how its PPO iterations compare with the proposed column's: the
 issue's "where a column got less training, say how much".
+
+A column's own story (how its run started, what else was tried) goes in ``--note COLUMN=TEXT`` or,
+so the table can be built again from files in the repository, in a YAML file of ``column: text``
+entries given as ``--notes`` (``docs/table1_notes.yaml`` holds the shipped table's; a ``--note``
+replaces that column's entry).
 """
 
 from __future__ import annotations
@@ -134,6 +139,35 @@ def format_table(columns: dict[str, Column], ppo_iterations: dict[str, int] | No
     return "\n".join(lines) + "\n"
 
 
+def read_notes(path: str, columns: Sequence[str]) -> dict[str, str]:
+    """The ``column: text`` entries of a YAML notes file, checked against the columns given.
+
+    Raises ConfigError, saying what to change, on a missing or unreadable file, a file that is not
+    a mapping, a column that is not among ``columns`` (a note that would silently go nowhere), or
+    an entry that is not non-empty text."""
+    import yaml
+
+    try:
+        with open(path) as f:
+            data = yaml.safe_load(f)
+    except FileNotFoundError:
+        raise ConfigError(f"--notes {path}: no such file") from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"--notes {path}: not valid YAML ({e})") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"--notes {path}: give a mapping of column: text, got {type(data).__name__}")
+    notes = {}
+    for name, text in data.items():
+        if name not in columns:
+            raise ConfigError(f"--notes {path}: '{name}' is not a column given ({', '.join(columns)})")
+        if not isinstance(text, str) or not text.strip():
+            raise ConfigError(f"--notes {path}: the note of '{name}' must be non-empty text")
+        notes[name] = " ".join(text.split())  # YAML's folded lines back into one sentence run
+    return notes
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="robot-rl table1", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -143,6 +177,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="a column's PPO iterations when its evaluation does not record them all")
     p.add_argument("--note", nargs="*", default=[], metavar="COLUMN=TEXT",
                    help="a sentence added to a column's provenance line (e.g. the stage its run started from)")
+    p.add_argument("--notes", default=None, metavar="YAML",
+                   help="a YAML file of 'column: text' notes (a --note replaces its column's entry)")
     p.add_argument("--out", default=None, help="markdown file to write (default: print only)")
     a = p.parse_args(argv)
     columns: dict[str, Column] = {}
@@ -159,7 +195,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not sep or not n.isdigit() or name not in COLUMNS:
             p.error(f"--ppo-iterations '{item}': give COLUMN=N with COLUMN one of {', '.join(COLUMNS)}")
         overrides[name] = int(n)
-    notes = {}
+    try:
+        notes = read_notes(a.notes, list(columns)) if a.notes else {}
+    except ConfigError as e:
+        p.error(str(e))
     for item in a.note:
         name, sep, text = item.partition("=")
         if not sep or not text.strip() or name not in columns:

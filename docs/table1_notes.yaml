@@ -1,0 +1,48 @@
+# What docs/table1.md says of each column beyond what its evaluation records: how the run
+# started, what else was tried, what the numbers do and do not show. Each entry is one column's
+# (robot-rl table1 --notes; its text is joined into one line under the table). The table:
+#
+#   robot-rl table1 baseline=docs/device/eval_baseline_stones2469_h100_4096.json:baseline_stones
+#     no_momentum=docs/device/eval_no_momentum4168_h100_4096.json:no_momentum
+#     fixed_T=docs/device/eval_fixed_T4270_h200_4096.json:fixed_T
+#     proposed=docs/device/eval_finetune5981_h100_4096.json:proposed
+#     --ppo-iterations baseline=4360 --notes docs/table1_notes.yaml --out docs/table1.md
+
+baseline: >-
+  Trained in two plain runs on one NVIDIA H100 80GB HBM3 at commit 220bcd4 on 2026-12-14:
+  `configs/baseline_flat.yaml` 1890 iterations (515 s, 361k env steps/s), then
+  `configs/baseline_stones.yaml` (flat stepping stones only, as in the paper; it reached the
+  curriculum's top level) from its last checkpoint for 2470 iterations over two calls (615 s,
+  394-397k env steps/s); the same run at iteration 1581 scored 1.000 / 1.000 / 0.001 / 0.000
+  (`docs/device/eval_baseline_stones1581_h100_4096.json`).
+
+no_momentum: >-
+  Finetuned from the distilled student in three calls that the record keeps (NVIDIA H200 0 -> 622,
+  evaluated 0.981 / 0.001 / 0.582 / 0.000, `docs/device/eval_no_momentum621_h200_4096.json`;
+  NVIDIA H100 622 -> 2416 and 2416 -> 4169) and one it does not: in the fifteenth session 622 ->
+  1006 on the H200, evaluated 1.000 / 0.213 / 0.995 / 0.014
+  (`docs/device/eval_no_momentum1005_h200_4096.json`), whose checkpoint was lost to a pipeline bug
+  (fixed in 2daf3b3), so the sixteenth session trained on from 621 again. The distillation got 129
+  iterations (the proposed column's 562, mostly on 32 CPU worlds) and the finetune 4169 (its
+  5982). At this budget the column equals or passes the proposed one in all four cases, so the
+  paper's gap on height-varying high (0.941 against 0.972) is not reproduced. Its teacher walks
+  one stone per step where the proposed teacher takes two; one seed each, so whether the gait, and
+  the column's faster finetune, are the variant's or the seed's is open (`docs/training.md`).
+
+fixed_T: >-
+  Its student steps in place: 3942 of the 4096 flat-mid episodes end `stalled` (3103-3667 in the
+  other three cases, the rest off the course or fallen), 0.34 m walked on average there. The
+  paper's column (1 / 1 / 0.999 / 0.879) is not reproduced. Of six fixed-T teacher runs two
+  learned their courses, where both proposed teachers (training seeds 42 and 1,
+  `runs/proposed_seed1_s45/`) and the no-momentum one did: training seed 42 (2026-12-14; its first
+  pipeline, 1805 teacher iterations, scored 0 / 0 / 0 / 0 at 34 % of the budget,
+  `docs/device/eval_fixed_T1044_h100_4096.json`; trained on to 4042 its completion never passed
+  0.43), seed 1 (0.98 from ~2600 on, walking one stone per step, in a run whose checkpoint was
+  lost; trained again, it peaked at 0.26, `runs/fixed_T_seed1_s40/`), seed 2 (peaked at 0.34,
+  `runs/fixed_T_seed2_s41/`) and two forks of the seed-2 teacher's iteration-1646 plateau under
+  seeds 3 (stayed on it) and 4, this column's teacher (0.96-0.97 from 3550 on), whose last 291
+  iterations ran on an H100 at commit dfdd5ee. Its distillation cloned worse than the no-momentum
+  one (behaviour-cloning loss 0.061 against 0.021) though the student's inputs predict the step
+  phase and the teacher's action about as well as the teacher's own inputs do
+  (`docs/device/privileged_observability_s44_cpu.txt`); the finetune's course completion fell from
+  0.76 to 0.03 as its observation noise rose (`docs/training.md`, `runs/fixed_T_seed4_s44/`).
