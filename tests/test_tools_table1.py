@@ -143,17 +143,16 @@ def test_a_notes_file_gives_each_column_its_note_and_a_note_replaces_an_entry(tm
     ("- a list\n", "give a mapping of column: text"),
     ("proposed: ''\n", "must be non-empty text"),
     ("proposed: [unclosed\n", "not valid YAML"),
+    (None, "no such file"),
 ])
 def test_a_bad_notes_file_is_refused_saying_why(tmp_path, capsys, content, message):
     proposed = _results(tmp_path / "p.json", "proposed", RATES, _pipeline(1000, 3000))
     notes = tmp_path / "notes.yaml"
-    notes.write_text(content)
+    if content is not None:
+        notes.write_text(content)
     with pytest.raises(SystemExit):
         main([f"proposed={proposed}", "--notes", str(notes)])
     assert message in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main([f"proposed={proposed}", "--notes", str(tmp_path / "missing.yaml")])
-    assert "no such file" in capsys.readouterr().err
 
 
 def test_the_shipped_table_is_rebuilt_from_the_repositorys_files(tmp_path, monkeypatch):

@@ -24,6 +24,8 @@ import argparse
 from dataclasses import dataclass, field
 from typing import Sequence
 
+import yaml
+
 from robot_rl.config import ConfigError
 from robot_rl.tools.results_file import read_results_column
 from robot_rl.training.stage_sessions import inherited_phrase, summarize
@@ -145,8 +147,6 @@ def read_notes(path: str, columns: Sequence[str]) -> dict[str, str]:
     Raises ConfigError, saying what to change, on a missing or unreadable file, a file that is not
     a mapping, a column that is not among ``columns`` (a note that would silently go nowhere), or
     an entry that is not non-empty text."""
-    import yaml
-
     try:
         with open(path) as f:
             data = yaml.safe_load(f)
@@ -164,7 +164,7 @@ def read_notes(path: str, columns: Sequence[str]) -> dict[str, str]:
             raise ConfigError(f"--notes {path}: '{name}' is not a column given ({', '.join(columns)})")
         if not isinstance(text, str) or not text.strip():
             raise ConfigError(f"--notes {path}: the note of '{name}' must be non-empty text")
-        notes[name] = " ".join(text.split())  # YAML's folded lines back into one sentence run
+        notes[name] = " ".join(text.split())  # one line, as the table prints each column's provenance
     return notes
 
 
