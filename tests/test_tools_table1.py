@@ -140,10 +140,10 @@ def test_a_notes_file_gives_each_column_its_note_and_a_note_replaces_an_entry(tm
 
 @pytest.mark.parametrize("content, message", [
     ("baseline: a column not in the table\n", "'baseline' is not a column given"),
-    ("- a list\n", "give a mapping of column: text"),
+    ("- a list\n", "top level must be a mapping"),
     ("proposed: ''\n", "must be non-empty text"),
-    ("proposed: [unclosed\n", "not valid YAML"),
-    (None, "no such file"),
+    ("proposed: [unclosed\n", "invalid YAML"),
+    (None, "config file not found"),
 ])
 def test_a_bad_notes_file_is_refused_saying_why(tmp_path, capsys, content, message):
     proposed = _results(tmp_path / "p.json", "proposed", RATES, _pipeline(1000, 3000))

@@ -24,9 +24,7 @@ import argparse
 from dataclasses import dataclass, field
 from typing import Sequence
 
-import yaml
-
-from robot_rl.config import ConfigError
+from robot_rl.config import ConfigError, load_yaml
 from robot_rl.tools.results_file import read_results_column
 from robot_rl.training.stage_sessions import inherited_phrase, summarize
 from robot_rl.utils.files import atomic_write_text
@@ -145,19 +143,12 @@ def read_notes(path: str, columns: Sequence[str]) -> dict[str, str]:
     """The ``column: text`` entries of a YAML notes file, checked against the columns given.
 
     Raises ConfigError, saying what to change, on a missing or unreadable file, a file that is not
-    a mapping, a column that is not among ``columns`` (a note that would silently go nowhere), or
-    an entry that is not non-empty text."""
+    a mapping (both from ``robot_rl.config.load_yaml``), a column that is not among ``columns`` (a
+    note that would silently go nowhere), or an entry that is not non-empty text."""
     try:
-        with open(path) as f:
-            data = yaml.safe_load(f)
-    except FileNotFoundError:
-        raise ConfigError(f"--notes {path}: no such file") from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f"--notes {path}: not valid YAML ({e})") from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"--notes {path}: give a mapping of column: text, got {type(data).__name__}")
+        data = load_yaml(path)
+    except ConfigError as e:
+        raise ConfigError(f"--notes: {e}") from None
     notes = {}
     for name, text in data.items():
         if name not in columns:
