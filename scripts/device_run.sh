@@ -36,14 +36,16 @@
 # worlds (256) for DIAG_S simulated seconds (12), killed after DIAG_TIMEOUT_S (120)),
 # pipeline.tar.part.* (a gzip-compressed tar: pipeline.json, configs, logs, tensorboard events, the last checkpoint of each
 # stage, the eval tables), and a log tail. Run on the device with the stack installed in /root/site.
-# EXTRA_OVERRIDES="k=v ...": start, continue and train add them to the run's own flags (e.g. a learner the bench
-# picked; a second seed: start with EXTRA_OVERRIDES="seed=1", which the pipeline records for its later stages).
+# EXTRA_OVERRIDES="k=v ...": start, continue and train add them after the run's own flags, so they win (e.g. a
+# learner the bench picked; a second seed: start with EXTRA_OVERRIDES="seed=1", which the pipeline records for
+# its later stages; a stage stopped at a given iteration: finetune.agent.max_iterations=5982).
 # ROBOT_RL_COMMIT=<hash>: the commit pipeline.json records per session (the device's tree has no git).
 # <call-seconds> must end inside the device tool's limit (600 s, less what ran before the script, e.g.
 # the install): a training still running PACK_RESERVE_S (30) before it is stopped, its last checkpoint
 # packed, and the call exits 4 (a call the tool kills returns nothing).
-# continue cuts stage budgets that would run past that point (less BUDGET_MARGIN_S, 20, for the
-# stage changes), so a stage stops itself, saved and recorded.
+# continue cuts stage budgets that would run past that point (less BUDGET_MARGIN_S, 35, for the
+# pipeline's start, stage changes and exit: ~21 s measured in the forty-sixth session, whose 20 s
+# margin let the guard kill a finished pipeline), so a stage stops itself, saved and recorded.
 # REOPEN=<stage>: continue trains that closed stage on (its later stages start again from it).
 # FORK_CHECKPOINT=<model_<k>.pt> with EXTRA_OVERRIDES="seed=<n>": continue branches a new pipeline
 # from that teacher checkpoint of the carried one (robot-rl pipeline fork=...; a file in the tree, or
@@ -271,9 +273,9 @@ elif [ "$PHASE" = start ]; then
   # cache) too; 75 s are left for the pipeline's bookkeeping and the packing
   train_s=$(( $(left) - 75 ))
   echo "teacher: $train_s s"
-  guarded python -m robot_rl pipeline root=$PL_ROOT variant=$VARIANT env.num_envs=$NUM_ENVS $best ${EXTRA_OVERRIDES:-} \
-    teacher.max_time_s=$train_s teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \
-    > $W/train.log 2>&1 || rc=$?
+  guarded python -m robot_rl pipeline root=$PL_ROOT variant=$VARIANT env.num_envs=$NUM_ENVS \
+    teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 $best ${EXTRA_OVERRIDES:-} \
+    teacher.max_time_s=$train_s > $W/train.log 2>&1 || rc=$?
   folder=$(ls -d $PL_ROOT/*/ | head -n 1)
 else
   TEACHER_S=${3:?}; DISTILL_S=${4:-}; FINETUNE_S=${5:-}
@@ -317,7 +319,7 @@ PY
   # stops a training PACK_RESERVE_S before the call's end, losing what it trained since its last
   # checkpoint and the session's record (the forty-third session's `continue 150 110`): budgets
   # that would outrun the guard are cut to fit, the last given one first
-  room=$(( $(left) - ${PACK_RESERVE_S:-30} - ${BUDGET_MARGIN_S:-20} ))
+  room=$(( $(left) - ${PACK_RESERVE_S:-30} - ${BUDGET_MARGIN_S:-35} ))
   excess=$(( TEACHER_S + ${DISTILL_S:-0} + ${FINETUNE_S:-0} - room ))
   if [ "$excess" -gt 0 ]; then
     echo "stage budgets $TEACHER_S ${DISTILL_S:--} ${FINETUNE_S:--} s outrun the call's $room s left for training: cut by $excess s"
@@ -346,10 +348,12 @@ PY
     rm -rf $W/forks_$VARIANT  # an earlier call's fork on a warm machine: it came back with that call
     target="fork=$fork_ckpt root=$W/forks_$VARIANT"
   fi
-  guarded python -m robot_rl pipeline $target env.num_envs=$NUM_ENVS $best $budgets \
+  # the iteration limits are only there for the budgets to close the stages: they go first so that
+  # EXTRA_OVERRIDES (in $best) can set a stage's own, e.g. finetune.agent.max_iterations=5982
+  guarded python -m robot_rl pipeline $target env.num_envs=$NUM_ENVS \
     teacher.agent.max_iterations=100000 teacher.agent.save_interval=50 \
     distill.agent.max_iterations=100000 distill.agent.save_interval=10 \
-    finetune.agent.max_iterations=100000 finetune.agent.save_interval=20 > $W/train.log 2>&1 || rc=$?
+    finetune.agent.max_iterations=100000 finetune.agent.save_interval=20 $best $budgets > $W/train.log 2>&1 || rc=$?
   if [ -n "${FORK_CHECKPOINT:-}" ]; then  # what follows (rollout, packing) is the fork's
     folder=$(ls -d $W/forks_$VARIANT/*/ 2>/dev/null | head -n 1)
     [ -n "$folder" ] || { echo "the fork made no pipeline folder: see train.log"; tail -n 20 $W/train.log; exit 2; }

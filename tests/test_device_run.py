@@ -104,8 +104,10 @@ def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path, load_
         slim_names = tar.getnames()
     assert not any("/teacher/" in n and "tfevents" in n for n in slim_names)
     assert any("/distill/" in n and "tfevents" in n for n in slim_names)
-    # then every stage closed: distillation, finetune, the Table I evaluation
-    second = _run(["continue", "400", "0", "2", "2"], tmp_path / "w2", tmp_path / "out2", run_dir=slimmed)
+    # then every stage closed: distillation, finetune (stopped by the iteration limit given in
+    # EXTRA_OVERRIDES, which wins over the script's own), the Table I evaluation
+    second = _run(["continue", "400", "0", "2", "2"], tmp_path / "w2", tmp_path / "out2", run_dir=slimmed,
+                  EXTRA_OVERRIDES="finetune.agent.max_iterations=1")
     assert second.returncode == 0, second.stdout[-2000:] + second.stderr[-2000:]
     assert not (tmp_path / "out2" / "teacher_rollout.txt").exists()  # a closed teacher is not rolled out
     joined = tmp_path / "back.tar"
@@ -116,6 +118,8 @@ def test_start_then_continue_closes_all_stages_and_returns_parts(tmp_path, load_
         names = tar.getnames()
         manifest = json.load(tar.extractfile(next(n for n in names if n.endswith("pipeline.json"))))
     assert all(manifest["stages"][s]["status"] == "done" for s in ("teacher", "distill", "finetune"))
+    finetune = manifest["stages"]["finetune"]
+    assert (finetune["closed_by"], finetune["iterations"]) == ("max_iterations", 1), finetune
     assert any(n.endswith("eval/table.md") for n in names)  # the Table I evaluation travels in the parts
     assert sum(n.endswith(".pt") and "/finetune/" in n for n in names) == 1  # only the last checkpoint
 
