@@ -99,7 +99,10 @@ def cmd_pipeline(args: list[str]) -> int:
 
     if cfg.variant is not None and cfg.variant not in VARIANT_OVERRIDES:  # None: proposed, or the resumed one
         raise ConfigError(f"unknown variant '{cfg.variant}'; variants: {sorted(VARIANT_OVERRIDES)}")
-    run_pipeline(cfg)
+    folder = run_pipeline(cfg)
+    # the invocation's last line, once its record (pipeline.json) is written, whatever its stages
+    # did: scripts/device_run.sh reads it to tell a process stopped while exiting from a killed one
+    log.info("pipeline record saved: %s", folder)
     return 0
 
 

@@ -113,8 +113,17 @@ guarded() {  # guarded <command...>: the command, killed PACK_RESERVE_S (30) bef
   local s=$(( $(left) - ${PACK_RESERVE_S:-30} )) grc=0
   [ "$s" -gt 0 ] || s=1
   timeout -k 5 "$s" "$@" || grc=$?
-  # exit 4, not timeout's 124, which the device tool reads as its own time-out (parts do come back)
-  [ "$grc" = 124 ] && { echo "training killed ${PACK_RESERVE_S:-30} s before the call's end (after $s s), past its budget; its last checkpoint is packed (exit 4)"; grc=4; }
+  # a pipeline whose record is written but whose process was still ending (the forty-sixth
+  # session's last call: ~7 s of exit after its last line) lost nothing; every guarded command
+  # writes $W/train.log, and `robot-rl pipeline` ends it with that line once pipeline.json is saved
+  if [ "$grc" = 124 ] && grep -q "pipeline record saved" $W/train.log 2>/dev/null; then
+    echo "the pipeline had saved its record; its process, still ending, was stopped ${PACK_RESERVE_S:-30} s before the call's end (nothing lost)"
+    grc=0
+  elif [ "$grc" = 124 ]; then
+    # exit 4, not timeout's 124, which the device tool reads as its own time-out (parts do come back)
+    echo "training killed ${PACK_RESERVE_S:-30} s before the call's end (after $s s), past its budget; its last checkpoint is packed (exit 4)"
+    grc=4
+  fi
   return $grc
 }
 

@@ -6,6 +6,7 @@ import gzip
 import io
 import json
 import os
+import re
 import shutil
 import subprocess
 import tarfile
@@ -234,6 +235,30 @@ def test_continue_each_refuses_missing_budgets_parts_and_unknown_variants(tmp_pa
     assert "proposed skipped: 50 s" in short.stdout and "no_momentum: exit 2" in short.stdout
     assert "could not unpack the carried parts" in short.stdout
     assert not (tmp_path / "work" / "w_no_momentum" / "train.log").exists()  # no training started
+
+
+def _guard(tmp_path, command: str) -> tuple[str, str]:
+    """The script's ``guarded`` function alone, with 3 s left in the call and 1 s kept for packing
+    (so the command gets 2 s), on a shell command whose output goes to $W/train.log as the callers'
+    does (the guard's own words with it). Returns the exit status and that log."""
+    source = (ROOT / "scripts" / "device_run.sh").read_text()
+    guarded = re.search(r"^guarded\(\) \{.*?^\}$", source, re.S | re.M).group(0)
+    script = (f"left() {{ echo 3; }}\nW={tmp_path}\nPACK_RESERVE_S=1\n{guarded}\n"
+              f"guarded bash -c '{command}' > {tmp_path}/train.log 2>&1\necho $?\n")
+    run = subprocess.run(["bash", "-c", script], capture_output=True, text=True, timeout=60)
+    return run.stdout.strip(), (tmp_path / "train.log").read_text()
+
+
+@pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
+def test_the_guard_tells_a_pipeline_stopped_while_exiting_from_a_killed_training(tmp_path):
+    """A command past its time is killed and the call exits 4 (its last checkpoint packed), unless
+    it is a pipeline that had logged its record saved and was only still ending: that lost nothing."""
+    rc, log = _guard(tmp_path, "echo iteration 7; sleep 20")
+    assert rc == "4" and "training killed 1 s before the call's end" in log, (rc, log)
+    rc, log = _guard(tmp_path, "echo INFO robot_rl: pipeline record saved: /root/pl/x; sleep 20")
+    assert rc == "0" and "still ending" in log and "nothing lost" in log, (rc, log)
+    rc, log = _guard(tmp_path, "echo done")
+    assert (rc, log) == ("0", "done\n")
 
 
 @pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")

@@ -1,11 +1,13 @@
 """The three-stage pipeline on the CPU: hand-over of weights, manifest, resume of a killed stage."""
 
 import json
+import logging
 from pathlib import Path
 
 import pytest
 import torch
 
+from robot_rl.config import ConfigError
 from robot_rl.training.checkpoints import latest_checkpoint
 from robot_rl.training.pipeline import PipelineCfg, manifest_of, run_pipeline
 
@@ -227,6 +229,27 @@ def test_stage_overrides_may_delete_or_add_keys(monkeypatch):
     assert cfg.common == ["env.num_envs=2"] and "teacher" not in cfg.stage_overrides
     ft = resolve_train_cfg([], ["task=G1-Stones-Finetune", *cfg.stage_overrides["finetune"][:2]])
     assert ft.env.curriculum == {} and not ft.env.observations["policy"].enable_noise
+
+
+def test_the_cli_logs_the_record_saved_last_and_only_then(monkeypatch, caplog, tmp_path):
+    """``robot-rl pipeline`` ends with "pipeline record saved: <folder>" once run_pipeline has
+    returned (scripts/device_run.sh relies on it), and a pipeline that fails does not log it."""
+    from robot_rl import cli
+    from robot_rl.training import pipeline
+
+    monkeypatch.setattr(pipeline, "run_pipeline", lambda cfg: tmp_path / "2026-12-23_proposed")
+    with caplog.at_level(logging.INFO, logger="robot_rl"):
+        assert cli.cmd_pipeline(["env.num_envs=2"]) == 0
+    assert caplog.records[-1].getMessage() == f"pipeline record saved: {tmp_path / '2026-12-23_proposed'}"
+    caplog.clear()
+
+    def fails(cfg):
+        raise ConfigError("stage teacher of x recorded the checkpoint y, which is not there")
+
+    monkeypatch.setattr(pipeline, "run_pipeline", fails)
+    with caplog.at_level(logging.INFO, logger="robot_rl"), pytest.raises(ConfigError):
+        cli.cmd_pipeline(["env.num_envs=2"])
+    assert not any("record saved" in r.getMessage() for r in caplog.records)
 
 
 def test_an_explicit_commit_wins_over_the_trees_git_state(monkeypatch):
