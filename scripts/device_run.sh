@@ -39,7 +39,8 @@
 # EXTRA_OVERRIDES="k=v ...": start, continue and train add them after the run's own flags, so they win (e.g. a
 # learner the bench picked; a second seed: start with EXTRA_OVERRIDES="seed=1", which the pipeline records for
 # its later stages; a stage stopped at a given iteration: finetune.agent.max_iterations=5982).
-# ROBOT_RL_COMMIT=<hash>: the commit pipeline.json records per session (the device's tree has no git).
+# ROBOT_RL_COMMIT=<hash> (required): the commit pipeline.json records per session (the device's tree has no
+# reliable git state).
 # <call-seconds> must end inside the device tool's limit (600 s, less what ran before the script, e.g.
 # the install): a training still running PACK_RESERVE_S (30) before it is stopped, its last checkpoint
 # packed, and the call exits 4 (a call the tool kills returns nothing).
@@ -58,7 +59,7 @@
 # EVAL_TERRAINS="flat height": the Table I evaluation's course types (default: all four). EVAL_DIFFICULTIES="easy=0 mid=0.5 high=1": its rows (default: the paper's mid and high). EVAL_ENVS: worlds per case. EVAL_MAX_TIME_S: episode limit (60; the sixth session's finetuned student needs 33 s for a level-0 course). EVAL_OVERRIDES="key=value ...": changes to the evaluated run's config (e.g. env.terrain.stone_length_hard=0.13). EVAL_SEEDS="0 1 2": course seeds, their worlds pooled per cell (default: seed 0 alone; each seed costs the evaluation's time again).
 # BENCH_DEFAULT_ONLY=1: two learners (the defaults, rsl-rl's update) instead of three. BENCH_GRAPHED_ACT=1: and agent.graphed_act=false (=only: the defaults, graphed act included, against agent.graphed_act=false). SKIP_COMPILE_RESETS=1: no env.compile_resets row.
 # DISTILL_BENCH=1: also a distillation iteration at 4096 (GraphedDistillation vs rsl-rl's). SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
-# Dry run on a CPU: SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
+# Dry run on a CPU: ROBOT_RL_COMMIT=test SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
 # For continue, copy the returned pipeline.tar.part.* files into .device/run/ and carry [".device/run"]
 # (RUN_DIR=<folder> reads them from elsewhere: tests/test_device_run.py). On a warm machine RUN_DIR may
 # also name a pipeline folder an earlier call left there: a fork's /root/forks_<variant>/<name>, or
@@ -71,6 +72,10 @@ export PYTHONPATH=/root/site:$PWD PYTHONUNBUFFERED=1
 python -c "import mujoco_warp, rsl_rl, gymnasium" 2>/dev/null || { echo "NO_STACK: make the bootstrap calls first and start the work call with bash scripts/device_install.sh (docs/device/README.md)"; exit 3; }
 PHASE=${1:?start, continue, train or eval}; CALL_S=${2:?call seconds}
 case "$PHASE" in start|continue|train|eval) ;; *) echo "the phase must be start, continue, train or eval, got '$PHASE'"; exit 2;; esac
+# the device's copy of the tree has a git state of its own (stale, or dirty while docs/ are moved
+# aside for the carry), so the record's commit comes from the caller: a call that forgot it (the
+# forty-seventh session's fourth) records a wrong one in pipeline.json for good
+[ -n "${ROBOT_RL_COMMIT:-}" ] || { echo "ROBOT_RL_COMMIT is not set: start the command with export ROBOT_RL_COMMIT=<the checkout's git rev-parse --short HEAD> so pipeline.json records the code that ran"; exit 2; }
 T0=$(date +%s)
 left() { echo $(( CALL_S - ($(date +%s) - T0) )); }
 nvidia-smi --query-gpu=name,memory.used,memory.total --format=csv,noheader

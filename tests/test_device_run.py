@@ -28,7 +28,7 @@ def _carry(tmp_path, name, parts):
 
 def _run(phase_args, work, out, run_dir=None, **extra_env):
     env = dict(os.environ, SKIP_BENCH="1", NUM_ENVS="2", EVAL_ENVS="2", DIAG_S="0.5", DIAG_ENVS="2",
-               DIAG_TIMEOUT_S="60", WORK_DIR=str(work), OUT=str(out), ROBOT_RL_DEVICE="cpu",
+               DIAG_TIMEOUT_S="60", WORK_DIR=str(work), OUT=str(out), ROBOT_RL_DEVICE="cpu", ROBOT_RL_COMMIT="test",
                # not the checkout's .device/warp_cache.tgz (the GPU machine's kernels) into ~/.cache
                WARP_CACHE_IN=str(work.parent / "no_warp_cache.tgz"))
     env.update(extra_env)
@@ -205,7 +205,7 @@ def test_a_training_that_overruns_its_call_is_stopped_in_time_to_pack_its_last_c
 
 
 def _continue_each(args, parts_root, **extra_env):
-    env = dict(os.environ, PARTS_ROOT=str(parts_root), ROBOT_RL_DEVICE="cpu")
+    env = dict(os.environ, PARTS_ROOT=str(parts_root), ROBOT_RL_DEVICE="cpu", ROBOT_RL_COMMIT="test")
     env.update(extra_env)
     return subprocess.run(["bash", "scripts/device_continue_each.sh", *args], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=900)
@@ -259,6 +259,17 @@ def test_the_guard_tells_a_pipeline_stopped_while_exiting_from_a_killed_training
     assert rc == "0" and "still ending" in log and "nothing lost" in log, (rc, log)
     rc, log = _guard(tmp_path, "echo done")
     assert (rc, log) == ("0", "done\n")
+
+
+@pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
+def test_a_call_without_the_commit_to_record_stops_before_any_work(tmp_path, monkeypatch):
+    """Without ROBOT_RL_COMMIT the record would carry the device copy's git state (the forty-seventh
+    session's fourth call recorded `+dirty` code that was the checkout's HEAD): the script refuses."""
+    monkeypatch.delenv("ROBOT_RL_COMMIT", raising=False)
+    for phase in ("start", "continue", "train", "eval"):
+        r = _run([phase, "100"], tmp_path / phase, tmp_path / f"out_{phase}", ROBOT_RL_COMMIT="")
+        assert r.returncode == 2 and "ROBOT_RL_COMMIT is not set" in r.stdout, (phase, r.stdout[-500:])
+        assert not (tmp_path / phase).exists() and not any((tmp_path / f"out_{phase}").iterdir())
 
 
 @pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
