@@ -172,3 +172,39 @@ def test_the_shipped_table_is_rebuilt_from_the_repositorys_files(tmp_path, monke
     command[command.index("--out") + 1] = str(out)
     assert main(command) == 0
     assert out.read_text() == Path("docs/table1.md").read_text()
+
+
+def test_a_column_given_twice_pools_its_policies_worlds_and_lists_each(tmp_path, capsys):
+    """Two training seeds of the proposed recipe, 64 and 192 worlds per case: each cell is the
+    pooled successes over the pooled worlds (64 x 0.5 + 192 x 0.25 = 80 of 256 = 0.3125 on
+    height-varying mid), each policy keeps its own line, and the other columns' PPO budgets are
+    compared with the mean of the two policies' (4000 and 6000 -> 5000)."""
+    seed42 = _results(tmp_path / "a.json", "proposed", RATES, _pipeline(1000, 3000), num_envs=64)
+    other = {r: v / 2 for r, v in RATES.items()}
+    seed1 = _results(tmp_path / "b.json", "proposed_seed1", other, _pipeline(2000, 4000), num_envs=192)
+    ablation = _results(tmp_path / "t.json", "fixed_T", {r: 1.0 for r in ROWS}, _pipeline(1000, 1500))
+    main([f"proposed={seed42}", f"proposed={seed1}", f"fixed_T={ablation}"])
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[2] == "| Flat (mid) | not trained (0.929) | not trained (1) | 1.000 (1) | 0.625 (1) |"
+    assert lines[4].endswith("| 0.312 (1) |") and lines[5].endswith("| 0.156 (0.972) |")
+    line = next(ln for ln in lines if ln.startswith("- **proposed**"))
+    assert line.startswith("- **proposed**: 2 policies pooled, 256 worlds per case in all. (1) teacher 1000 iterations")
+    assert f"(`{seed42}:proposed`): 1.000 / 0.750 / 0.500 / 0.250. (2) teacher 2000 iterations" in line
+    assert f"(`{seed1}:proposed_seed1`): 0.500 / 0.375 / 0.250 / 0.125." in line
+    fixed_t = next(ln for ln in lines if ln.startswith("- **fixed T = 0.4**"))
+    assert "PPO iterations: 2500, 50% of the proposed column's 5000 (the mean of its 2 policies)." in fixed_t
+
+
+def test_pooling_refuses_the_same_evaluation_twice_and_one_without_world_counts(tmp_path, capsys):
+    seed42 = _results(tmp_path / "a.json", "proposed", RATES, _pipeline(1000, 3000))
+    with pytest.raises(SystemExit):
+        main([f"proposed={seed42}", f"proposed={seed42}:proposed"])
+    err = capsys.readouterr().err
+    assert f"column 'proposed' is given {seed42}:proposed twice" in err, err
+    bare = tmp_path / "c.json"
+    data = json.loads(_results(bare, "proposed", RATES, _pipeline(1000, 3000)).read_text())
+    data["details"] = []
+    bare.write_text(json.dumps(data))
+    with pytest.raises(SystemExit):
+        main([f"proposed={seed42}", f"proposed={bare}"])
+    assert "cannot be pooled" in capsys.readouterr().err

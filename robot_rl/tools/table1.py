@@ -12,6 +12,11 @@ manifest the evaluation recorded, or the checkpoint's iteration for a plain run)
 (worlds per case, card, commit), and how its PPO iterations compare with the proposed column's: the
 issue's "where a column got less training, say how much".
 
+A column given several times (``proposed=seed42.json proposed=seed1.json``: policies of one recipe,
+e.g. its training seeds) pools their worlds per cell, so the cell is the recipe's success rate rather
+than one policy's; its provenance line lists each policy's training, evaluation and four rates. The
+same evaluation given twice is refused (the same worlds counted twice).
+
 A column's own story (how its run started, what else was tried) goes in ``--note COLUMN=TEXT`` or,
 so the table can be built again from files in the repository, in a YAML file of ``column: text``
 entries given as ``--notes`` (``docs/table1_notes.yaml`` holds the shipped table's; a ``--note``
@@ -63,6 +68,8 @@ class Column:
     """PPO iterations behind the policy (teacher + finetune for a pipeline), when known."""
     evaluated_on: str = ""
     """Card and commit of the evaluation."""
+    policies: list["Column"] = field(default_factory=list)
+    """The evaluations pooled into this column, one per policy (e.g. training seeds); empty for one."""
 
 
 def _stage_phrase(stage: str, entry: dict) -> str:
@@ -104,6 +111,34 @@ def read_column(name: str, spec: str) -> Column:
     return col
 
 
+def pool_columns(name: str, policies: Sequence[Column]) -> Column:
+    """One column from several policies' evaluations: per row the pooled successes over the pooled
+    worlds; PPO iterations the mean of the policies' (None unless each is known)."""
+    if len(policies) == 1:
+        return policies[0]
+    rates, envs = {}, {}
+    for row in ROWS:
+        counts = [c.num_envs.get(row) for c in policies]
+        if None in counts:
+            lacking = [c.source for c, n in zip(policies, counts) if n is None]
+            raise ConfigError(f"column '{name}': {', '.join(lacking)} do not say over how many worlds '{row}' "
+                              "was evaluated, so the policies cannot be pooled")
+        envs[row] = sum(counts)
+        rates[row] = sum(c.rates[row] * n for c, n in zip(policies, counts)) / envs[row]
+    its = [c.ppo_iterations for c in policies]
+    return Column(name=name, rates=rates, num_envs=envs, source=", ".join(c.source for c in policies),
+                  ppo_iterations=round(sum(its) / len(its)) if None not in its else None,
+                  evaluated_on="; ".join(dict.fromkeys(c.evaluated_on for c in policies)),
+                  policies=list(policies))
+
+
+def _provenance(col: Column) -> str:
+    """What trained one policy and where it was evaluated."""
+    envs = sorted(set(col.num_envs.values()))
+    return (f"{'; '.join(col.trained) or 'training not recorded'}. Evaluated over {'/'.join(map(str, envs)) or '?'} "
+            f"worlds per case on {col.evaluated_on} (`{col.source}`)")
+
+
 def format_table(columns: dict[str, Column], ppo_iterations: dict[str, int] | None = None,
                  notes: dict[str, str] | None = None) -> str:
     """Markdown: the four rows, each column's rate with the paper's in brackets, then provenance.
@@ -124,18 +159,25 @@ def format_table(columns: dict[str, Column], ppo_iterations: dict[str, int] | No
     lines += ["", "robot_rl's success rate over the worlds below, each run until its first termination, no pushes, "
               "no observation noise, fixed difficulty (mid d = 0.5, high d = 1.0); the paper's in brackets."]
     ref = ppo.get("proposed")
+    of_ref = ""
+    if ref and "proposed" in columns and columns["proposed"].policies and "proposed" not in (ppo_iterations or {}):
+        of_ref = f" (the mean of its {len(columns['proposed'].policies)} policies)"
     for c in COLUMNS:
         if c not in columns:
             continue
         col = columns[c]
-        envs = sorted(set(col.num_envs.values()))
         budget = ""
         if ref and ppo.get(c) and c != "proposed":
-            budget = f" PPO iterations: {ppo[c]}, {ppo[c] / ref:.0%} of the proposed column's {ref}."
+            budget = f" PPO iterations: {ppo[c]}, {ppo[c] / ref:.0%} of the proposed column's {ref}{of_ref}."
         note = f" {notes[c].strip()}" if notes and notes.get(c) else ""
-        lines.append(f"- **{COLUMN_TITLES[c]}**: {'; '.join(col.trained) or 'training not recorded'}. Evaluated over "
-                     f"{'/'.join(map(str, envs)) or '?'} worlds per case on {col.evaluated_on} "
-                     f"(`{col.source}`).{budget}{note}")
+        if col.policies:
+            parts = [f"({i}) {_provenance(pol)}: " + " / ".join(f"{pol.rates[row]:.3f}" for row in ROWS) + "."
+                     for i, pol in enumerate(col.policies, 1)]
+            envs = "/".join(map(str, sorted(set(col.num_envs.values()))))
+            lines.append(f"- **{COLUMN_TITLES[c]}**: {len(col.policies)} policies pooled, {envs} worlds per case "
+                         f"in all. {' '.join(parts)}{budget}{note}")
+        else:
+            lines.append(f"- **{COLUMN_TITLES[c]}**: {_provenance(col)}.{budget}{note}")
     return "\n".join(lines) + "\n"
 
 
@@ -163,7 +205,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="robot-rl table1", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("columns", nargs="+", metavar="COLUMN=RESULTS_JSON[:LABEL]",
-                   help=f"columns: {', '.join(COLUMNS)}")
+                   help=f"columns: {', '.join(COLUMNS)}; a column given several times pools its policies")
     p.add_argument("--ppo-iterations", nargs="*", default=[], metavar="COLUMN=N",
                    help="a column's PPO iterations when its evaluation does not record them all")
     p.add_argument("--note", nargs="*", default=[], metavar="COLUMN=TEXT",
@@ -172,14 +214,19 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="a YAML file of 'column: text' notes (a --note replaces its column's entry)")
     p.add_argument("--out", default=None, help="markdown file to write (default: print only)")
     a = p.parse_args(argv)
-    columns: dict[str, Column] = {}
+    given: dict[str, list[Column]] = {}
     for item in a.columns:
         name, sep, spec = item.partition("=")
         if not sep:
             p.error(f"'{item}': give COLUMN=RESULTS_JSON")
-        if name in columns:
-            p.error(f"column '{name}' given twice")
-        columns[name] = read_column(name, spec)
+        col = read_column(name, spec)
+        if any(other.source == col.source for other in given.get(name, [])):
+            p.error(f"column '{name}' is given {col.source} twice: pool only evaluations of different policies")
+        given.setdefault(name, []).append(col)
+    try:
+        columns = {name: pool_columns(name, cols) for name, cols in given.items()}
+    except ConfigError as e:
+        p.error(str(e))
     overrides = {}
     for item in a.ppo_iterations:
         name, sep, n = item.partition("=")
