@@ -6,6 +6,7 @@
 #     no_momentum=docs/device/eval_no_momentum4168_h100_4096.json:no_momentum
 #     fixed_T=docs/device/eval_fixed_T4270_h200_4096.json:fixed_T
 #     proposed=docs/device/eval_finetune5981_h100_4096.json:proposed
+#     proposed=docs/device/eval_proposed_seed1_5981_h100_4096.json:proposed_seed1
 #     --ppo-iterations baseline=4360 --notes docs/table1_notes.yaml --out docs/table1.md
 
 baseline: >-
@@ -18,16 +19,19 @@ baseline: >-
 
 no_momentum: >-
   Finetuned from the distilled student in three calls that the record keeps (NVIDIA H200 0 -> 622,
-  evaluated 0.981 / 0.001 / 0.582 / 0.000, `docs/device/eval_no_momentum621_h200_4096.json`;
-  NVIDIA H100 622 -> 2416 and 2416 -> 4169) and one it does not: in the fifteenth session 622 ->
-  1006 on the H200, evaluated 1.000 / 0.213 / 0.995 / 0.014
+  evaluated 0.981 / 0.001 / 0.582 / 0.000, `docs/device/eval_no_momentum621_h200_4096.json`; NVIDIA
+  H100 622 -> 2416 and 2416 -> 4169) and one it does not: in the fifteenth session 622 -> 1006 on
+  the H200, evaluated 1.000 / 0.213 / 0.995 / 0.014
   (`docs/device/eval_no_momentum1005_h200_4096.json`), whose checkpoint was lost to a pipeline bug
   (fixed in 2daf3b3), so the sixteenth session trained on from 621 again. The distillation got 129
-  iterations (the proposed column's 562, mostly on 32 CPU worlds) and the finetune 4169 (its
-  5982). At this budget the column equals or passes the proposed one in all four cases, so the
-  paper's gap on height-varying high (0.941 against 0.972) is not reproduced. Its teacher walks
-  one stone per step where the proposed teacher takes two; one seed each, so whether the gait, and
-  the column's faster finetune, are the variant's or the seed's is open (`docs/training.md`).
+  iterations (the proposed policies' 562, mostly on 32 CPU worlds, and 154) and the finetune 4169
+  (theirs 5982). One training seed (42; a second, seed 1, was started on 2026-12-23, its teacher at
+  3006 iterations, `runs/no_momentum_seed1_s47/`). At this budget it scores within 0.004 of the
+  proposed column's two pooled policies in every case, so the paper's gap on height-varying high
+  (0.941 against 0.972) is not reproduced. Its teacher walks one stone per step where the proposed
+  seed-42 teacher takes two, but the proposed seed-1 teacher walks one stone per step too and its
+  finetune climbed the curriculum faster than this column's: both differences are the seeds', not
+  the variants' (`docs/training.md`).
 
 fixed_T: >-
   Its student steps in place: 3942 of the 4096 flat-mid episodes end `stalled` (3103-3667 in the
@@ -46,3 +50,13 @@ fixed_T: >-
   phase and the teacher's action about as well as the teacher's own inputs do
   (`docs/device/privileged_observability_s44_cpu.txt`); the finetune's course completion fell from
   0.76 to 0.03 as its observation noise rose (`docs/training.md`, `runs/fixed_T_seed4_s44/`).
+
+proposed: >-
+  Two training seeds of the same recipe, their 4096 worlds per case pooled: seed 42 (2026-12-13,
+  `policies/g1_stones_student_finetuned/`; it misses the paper's height-varying mid by 56 worlds, 45
+  of them stalled) and seed 1 (2026-12-22/23, `policies/g1_stones_student_finetuned_seed1/`,
+  `runs/proposed_seed1_s47/`), which meets the paper's column in all four cases. Both finetunes got
+  5982 iterations. Seed 1's teacher, left open over three calls, trained 4505 iterations (it passed
+  the 0.8 completion gate near 1500); its distillation got 154 iterations on the GPU where seed 42's
+  got 562, mostly on 32 CPU worlds. Off the table, on stairs down at d = 1.0 (same protocol, 4096
+  worlds): seed 1 1.000, seed 42 0.438 (`docs/training.md`).
