@@ -241,3 +241,34 @@ def test_the_real_reference_manager_exposes_every_signal():
     env = ManagerBasedRLEnv(cfg, device="cpu")
     env.step(torch.zeros(2, env.num_actions))
     assert set(reference_signals(env)) == set(SIGNALS)
+
+
+def test_an_evaluation_stopped_midway_keeps_the_cases_it_ran(tmp_path, monkeypatch):
+    """A device call's deadline stops `robot-rl evaluate` between cases (the forty-seventh session's
+    1024-world check lost all four finished cases that way): the tables are rewritten after every
+    case, marked incomplete, and the finished file says complete."""
+    import types
+
+    import robot_rl.tools.evaluate as ev
+
+    def fake_case(loaded, case, num_envs, dev, **kw):
+        if case.terrain == "height":
+            raise KeyboardInterrupt  # what `timeout`'s signal does to the run, in effect
+        return CaseResult(label=loaded.label, row=case.row, num_envs=num_envs, successes=num_envs - 1,
+                          success_rate=(num_envs - 1) / num_envs, outcomes={}, mean_episode_s=1.0,
+                          mean_distance_m=1.0, steps=1, wall_s=0.1, seed=kw["seed"])
+
+    monkeypatch.setattr(ev, "load_policy", lambda path, dev, label, overrides: types.SimpleNamespace(
+        label=label, checkpoint=tmp_path / "model_7.pt", iteration=7))
+    monkeypatch.setattr(ev, "evaluate_case", fake_case)
+    cases = [EvalCase("flat", "mid", 0.5), EvalCase("flat", "high", 1.0), EvalCase("height", "mid", 0.5)]
+    with pytest.raises(KeyboardInterrupt):
+        evaluate([("a", "x.pt")], cases, tmp_path / "out", num_envs=4, device="cpu", plots=False)
+    data = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert data["success_rate"] == {"a": {"Flat (mid)": 0.75, "Flat (high)": 0.75}}
+    assert (data["settings"]["complete"], data["settings"]["runs_done"], data["settings"]["runs_total"]) == (False, 2, 3)
+    md = (tmp_path / "out" / "table.md").read_text()
+    assert "| Height-varying (mid) | - |" in md and "Partial: 2 of 3 case runs done" in md
+    evaluate([("a", "x.pt")], cases[:2], tmp_path / "out", num_envs=4, device="cpu", plots=False)
+    data = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert data["settings"]["complete"] is True and "Partial" not in (tmp_path / "out" / "table.md").read_text()

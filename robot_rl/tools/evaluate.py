@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import csv
 import gc
+import io
 import json
 import logging
 import math
@@ -52,6 +53,7 @@ from robot_rl.tools.loading import (
 )
 from robot_rl.tools.reference_view import COM_X, SWING_X, reference_signals
 from robot_rl.training.pipeline import manifest_behind_checkpoint, manifest_of, provenance
+from robot_rl.utils.files import atomic_write_text
 
 log = logging.getLogger(__name__)
 
@@ -338,11 +340,13 @@ def write_tables(results: list[CaseResult], pooled: list[PooledResult], rows: li
                                            lambda c: " / ".join(f"{r:.3f}" for r in c.seed_rates)))
     md += list(extra_md)
     paths = {"md": out_dir / "table.md", "csv": out_dir / "table.csv", "json": out_dir / "results.json"}
-    paths["md"].write_text("\n".join(md) + "\n")
-    with open(paths["csv"], "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        w.writerows(body)
+    # each file whole or not at all: a run stopped mid-write (a device call's deadline) keeps the last tables
+    atomic_write_text(paths["md"], "\n".join(md) + "\n")
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(header)
+    w.writerows(body)
+    atomic_write_text(paths["csv"], buf.getvalue())
     payload = {
         "rows": rows,
         "columns": labels,
@@ -352,7 +356,7 @@ def write_tables(results: list[CaseResult], pooled: list[PooledResult], rows: li
         "details": [{k: v for k, v in asdict(r).items() if k != "trace"} for r in results],
         "settings": settings,
     }
-    paths["json"].write_text(json.dumps(payload, indent=2) + "\n")
+    atomic_write_text(paths["json"], json.dumps(payload, indent=2) + "\n")
     return paths
 
 
@@ -390,7 +394,12 @@ def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[Eval
     and the results (``{"paths": ..., "results": [CaseResult], "pooled": [PooledResult], "plots": [...]}``).
 
     ``seed``: one env seed, or several: each case then runs once per seed (other courses, the same
-    for every checkpoint) and the table pools their worlds."""
+    for every checkpoint) and the table pools their worlds.
+
+    The tables are rewritten after every case run, marked ``settings.complete = false`` with the
+    runs done so far until the last one, so an evaluation stopped by a deadline (a device call's
+    ``timeout``) keeps what it measured; a cell not yet run reads '-' and is absent from
+    ``success_rate``."""
     seeds = [seed] if isinstance(seed, int) else [int(s) for s in seed]
     if not seeds or len(set(seeds)) != len(seeds):
         raise ConfigError(f"give one or more distinct seeds, got {list(seeds)}")
@@ -401,6 +410,13 @@ def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[Eval
     if len(set(labels)) != len(labels):
         raise ConfigError(f"labels must be unique, got {labels}")
     results, plots_written, provenance_of = [], [], {}
+    rows = [c.row for c in cases]
+    settings = {"num_envs": num_envs, "device": dev, "lin_vel_x": lin_vel_x, "max_time_s": max_time_s,
+                "randomization": randomization, "seed": seeds[0], "seeds": seeds, "overrides": list(overrides),
+                "cases": [asdict(c) for c in cases], "checkpoints": {lab: str(p) for lab, p in checkpoints},
+                "plots": plots_written, "evaluated_on": provenance(dev),
+                "provenance": provenance_of}  # what trained each column: stages, sessions, cards, commits
+    runs_total = len(checkpoints) * len(cases) * len(seeds)
     for label, path in checkpoints:
         loaded = load_policy(path, dev, label=label, overrides=overrides)
         manifest = manifest_of(loaded.checkpoint)
@@ -420,14 +436,15 @@ def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[Eval
                                       out_dir / f"tracking_{label}_{case.slug}.png")
                     if p is not None:
                         plots_written.append(str(p))
+                if len(results) < runs_total:
+                    partial = dict(settings, complete=False, runs_done=len(results), runs_total=runs_total)
+                    write_tables(results, pool_results(results), rows, labels, out_dir, partial,
+                                 extra_md=["", f"Partial: {len(results)} of {runs_total} case runs done "
+                                           "('-': not run yet; the evaluation was running or was stopped)."])
         del loaded
-    settings = {"num_envs": num_envs, "device": dev, "lin_vel_x": lin_vel_x, "max_time_s": max_time_s,
-                "randomization": randomization, "seed": seeds[0], "seeds": seeds, "overrides": list(overrides),
-                "cases": [asdict(c) for c in cases], "checkpoints": {lab: str(p) for lab, p in checkpoints},
-                "plots": plots_written, "evaluated_on": provenance(dev),
-                "provenance": provenance_of}  # what trained each column: stages, sessions, cards, commits
+    settings.update(complete=True, runs_done=len(results), runs_total=runs_total)
     pooled = pool_results(results)
-    paths = write_tables(results, pooled, [c.row for c in cases], labels, out_dir, settings)
+    paths = write_tables(results, pooled, rows, labels, out_dir, settings)
     return {"paths": paths, "results": results, "pooled": pooled, "plots": plots_written}
 
 
