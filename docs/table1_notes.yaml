@@ -35,14 +35,14 @@ no_momentum: >-
 
 fixed_T: >-
   Its student steps in place: 3942 of the 4096 flat-mid episodes end `stalled` (3103-3667 in the
-  other three cases, the rest off the course or fallen), 0.34 m walked on average there. The
-  paper's column (1 / 1 / 0.999 / 0.879) is not reproduced. Of six fixed-T teacher runs two
-  learned their courses, where both proposed teachers (training seeds 42 and 1,
-  `runs/proposed_seed1_s45/`) and the no-momentum one did: training seed 42 (2026-12-14; its first
-  pipeline, 1805 teacher iterations, scored 0 / 0 / 0 / 0 at 34 % of the budget,
-  `docs/device/eval_fixed_T1044_h100_4096.json`; trained on to 4042 its completion never passed
-  0.43), seed 1 (0.98 from ~2600 on, walking one stone per step, in a run whose checkpoint was
-  lost; trained again, it peaked at 0.26, `runs/fixed_T_seed1_s40/`), seed 2 (peaked at 0.34,
+  other three cases, the rest off the course or fallen), 0.34 m walked on average there. The paper's
+  column (1 / 1 / 0.999 / 0.879) is not reproduced. Of six fixed-T teacher runs two learned their
+  courses, where both proposed teachers (training seeds 42 and 1, `runs/proposed_seed1_s45/`) and
+  both no-momentum ones (seeds 42 and 1, `runs/no_momentum_seed1_s47/`) did: training seed 42
+  (2026-12-14; its first pipeline, 1805 teacher iterations, scored 0 / 0 / 0 / 0 at 34 % of the
+  budget, `docs/device/eval_fixed_T1044_h100_4096.json`; trained on to 4042 its completion never
+  passed 0.43), seed 1 (0.98 from ~2600 on, walking one stone per step, in a run whose checkpoint
+  was lost; trained again, it peaked at 0.26, `runs/fixed_T_seed1_s40/`), seed 2 (peaked at 0.34,
   `runs/fixed_T_seed2_s41/`) and two forks of the seed-2 teacher's iteration-1646 plateau under
   seeds 3 (stayed on it) and 4, this column's teacher (0.96-0.97 from 3550 on), whose last 291
   iterations ran on an H100 at commit dfdd5ee. Its distillation cloned worse than the no-momentum
