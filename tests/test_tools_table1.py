@@ -195,12 +195,16 @@ def test_a_column_given_twice_pools_its_policies_worlds_and_lists_each(tmp_path,
     assert "PPO iterations: 2500, 50% of the proposed column's 5000 (the mean of its 2 policies)." in fixed_t
 
 
-def test_pooling_refuses_the_same_evaluation_twice_and_one_without_world_counts(tmp_path, capsys):
+def test_pooling_refuses_the_same_evaluation_twice_and_one_without_world_counts(tmp_path, capsys, monkeypatch):
     seed42 = _results(tmp_path / "a.json", "proposed", RATES, _pipeline(1000, 3000))
     with pytest.raises(SystemExit):
         main([f"proposed={seed42}", f"proposed={seed42}:proposed"])
     err = capsys.readouterr().err
     assert f"column 'proposed' is given {seed42}:proposed twice" in err, err
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit):  # the same file under another spelling of its path
+        main([f"proposed={seed42}", "proposed=a.json"])
+    assert "is given a.json:proposed twice" in capsys.readouterr().err
     bare = tmp_path / "c.json"
     data = json.loads(_results(bare, "proposed", RATES, _pipeline(1000, 3000)).read_text())
     data["details"] = []

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Sequence
 
 from robot_rl.config import ConfigError, load_yaml
@@ -132,6 +133,12 @@ def pool_columns(name: str, policies: Sequence[Column]) -> Column:
                   policies=list(policies))
 
 
+def _same_evaluation(a: Column, b: Column) -> bool:
+    """Whether two columns were read from the same results.json column (however its path was spelled)."""
+    (pa, la), (pb, lb) = (c.source.rsplit(":", 1) for c in (a, b))
+    return la == lb and Path(pa).resolve() == Path(pb).resolve()
+
+
 def _provenance(col: Column) -> str:
     """What trained one policy and where it was evaluated."""
     envs = sorted(set(col.num_envs.values()))
@@ -220,7 +227,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not sep:
             p.error(f"'{item}': give COLUMN=RESULTS_JSON")
         col = read_column(name, spec)
-        if any(other.source == col.source for other in given.get(name, [])):
+        if any(_same_evaluation(other, col) for other in given.get(name, [])):
             p.error(f"column '{name}' is given {col.source} twice: pool only evaluations of different policies")
         given.setdefault(name, []).append(col)
     try:
