@@ -56,7 +56,7 @@
 # RUN_CHECK=1: continue first runs gpu_check (graph vs eager, both graphed learners vs rsl-rl's) and
 # trains with agent.graphed_update=false unless it passes.
 # SKIP_TRAIN=1: the checks and benchmarks only. SOLVER_SWEEP=1: also 3 / 6 solver iterations at 4096; 2: and the old 10 / 20.
-# EVAL_TERRAINS="flat height": the Table I evaluation's course types (default: all four). EVAL_DIFFICULTIES="easy=0 mid=0.5 high=1": its rows (default: the paper's mid and high). EVAL_ENVS: worlds per case. EVAL_MAX_TIME_S: episode limit (60; the sixth session's finetuned student needs 33 s for a level-0 course). EVAL_OVERRIDES="key=value ...": changes to the evaluated run's config (e.g. env.terrain.stone_length_hard=0.13). EVAL_SEEDS="0 1 2": course seeds, their worlds pooled per cell (default: seed 0 alone; each seed costs the evaluation's time again).
+# EVAL_TERRAINS="flat height": the Table I evaluation's course types (default: all four). EVAL_DIFFICULTIES="easy=0 mid=0.5 high=1": its rows (default: the paper's mid and high). EVAL_ENVS: worlds per case. EVAL_MAX_TIME_S: episode limit (60; the sixth session's finetuned student needs 33 s for a level-0 course). EVAL_OVERRIDES="key=value ...": changes to the evaluated run's config (e.g. env.terrain.stone_length_hard=0.13). EVAL_SEEDS="0 1 2": course seeds, their worlds pooled per cell (default: seed 0 alone; each seed costs the evaluation's time again). EVAL_PUSHES=1: keep the runs' pushes (robot-rl evaluate --pushes; a robustness check, not Table I's protocol).
 # BENCH_DEFAULT_ONLY=1: two learners (the defaults, rsl-rl's update) instead of three. BENCH_GRAPHED_ACT=1: and agent.graphed_act=false (=only: the defaults, graphed act included, against agent.graphed_act=false). SKIP_COMPILE_RESETS=1: no env.compile_resets row.
 # DISTILL_BENCH=1: also a distillation iteration at 4096 (GraphedDistillation vs rsl-rl's). SKIP_8192=1: no 8192-env row. SKIP_CHECK=1: no graph-vs-eager check (it also checks the masked-reset graph, first captured after session 3).
 # Dry run on a CPU: ROBOT_RL_COMMIT=test SKIP_BENCH=1 NUM_ENVS=4 EVAL_ENVS=4 WORK_DIR=/tmp/dr OUT=/tmp/dr/out bash scripts/device_run.sh start 120
@@ -166,7 +166,7 @@ table1_eval() {  # table1_eval "<label>=<checkpoint or run> ..." <destination>: 
   timeout $(( $(left) - 40 )) python -m robot_rl evaluate $1 --num-envs $EVAL_ENVS \
     --max-time-s ${EVAL_MAX_TIME_S:-60} --terrains ${EVAL_TERRAINS:-flat height up_stairs down_stairs} \
     ${EVAL_DIFFICULTIES:+--difficulties $EVAL_DIFFICULTIES} ${EVAL_OVERRIDES:+--override $EVAL_OVERRIDES} \
-    ${EVAL_SEEDS:+--seed $EVAL_SEEDS} \
+    ${EVAL_SEEDS:+--seed $EVAL_SEEDS} ${EVAL_PUSHES:+--pushes} \
     --out $W/eval > $W/eval.log 2>&1 || tail -n 5 $W/eval.log
   # a resumed run carries its previous call's tables in <destination>: replace them (cp -r into an
   # existing folder would nest the new tables in <destination>/eval; the old ones stay in the old parts)

@@ -176,7 +176,8 @@ def test_train_phase_runs_resumes_and_starts_a_run_from_another(tmp_path):
     # the stones run resumed and evaluated again: the new tables replace the carried ones
     more = _run(["train", "120"], tmp_path / "w4", tmp_path / "out4", run_dir=_carry(tmp_path, "carry_stones", parts),
                 RUN_NAME="baseline_stones", EVAL_S="50", EVAL_TERRAINS="flat", EVAL_DIFFICULTIES="high=1.0",
-                EVAL_MAX_TIME_S="2", EVAL_OVERRIDES="env.terrain.stone_length_hard=0.13", EVAL_SEEDS="0 3")
+                EVAL_MAX_TIME_S="2", EVAL_OVERRIDES="env.terrain.stone_length_hard=0.13", EVAL_SEEDS="0 3",
+                EVAL_PUSHES="1")
     assert more.returncode == 0, more.stdout[-2000:] + more.stderr[-2000:]
     parts4 = sorted((tmp_path / "out4").glob("pipeline.tar.part.*"))
     with tarfile.open(fileobj=io.BytesIO(b"".join(p.read_bytes() for p in parts4))) as tar:
@@ -187,6 +188,7 @@ def test_train_phase_runs_resumes_and_starts_a_run_from_another(tmp_path):
     assert evaluated > results["settings"]["provenance"]["baseline_stones"]["iteration"]
     assert again_results["settings"]["overrides"] == ["env.terrain.stone_length_hard=0.13"]  # EVAL_OVERRIDES
     assert again_results["settings"]["seeds"] == [0, 3]  # EVAL_SEEDS: both drawn, their worlds pooled
+    assert again_results["settings"]["pushes"] is True  # EVAL_PUSHES
     assert again_results["pooled"][0]["num_envs"] == 2 * again_results["details"][0]["num_envs"]
 
 

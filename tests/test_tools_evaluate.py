@@ -70,6 +70,36 @@ def test_evaluation_env_is_fixed_noise_free_and_push_free():
     assert torch.all(table.difficulty == 0.5)  # also for courses drawn on later resets
 
 
+def test_pushes_kept_on_request_move_the_robot(tmp_path):
+    """`--pushes` keeps the run's push event as trained; pushed every control step, the pelvis
+    velocities part from a push-free run of the same courses, where two push-free runs agree."""
+    import dataclasses
+
+    base = task_cfg_factory("G1-Stones-Baseline")()
+    kept = evaluation_env_cfg(base, 2, TerrainType.FLAT_STONES, 0.5, pushes=True, seed=0)
+    assert kept.events["push"] == base.events["push"]
+
+    def pelvis_velocity(pushes: bool) -> torch.Tensor:
+        cfg = evaluation_env_cfg(base, 2, TerrainType.FLAT_STONES, 0.5, pushes=pushes, seed=0)
+        if pushes:
+            cfg.events["push"] = dataclasses.replace(cfg.events["push"], interval_range_s=(0.0, 0.0))
+        env = ManagerBasedRLEnv(cfg, device="cpu")
+        for _ in range(3):
+            env.step(torch.zeros(2, env.num_actions))
+        return env.robot.root_lin_vel_w.clone()
+
+    still, again, pushed = pelvis_velocity(False), pelvis_velocity(False), pelvis_velocity(True)
+    assert torch.equal(still, again)
+    assert (pushed - still).abs().max() > 0.05  # U(-0.5, 0.5) m/s in x per push, three pushes
+
+
+def test_an_evaluation_with_pushes_says_so(run_dir, tmp_path):
+    res = evaluate([("a", run_dir)], [EvalCase("flat", "mid", 0.5)], tmp_path, num_envs=2, device="cpu",
+                   plots=False, pushes=True)
+    assert json.loads(res["paths"]["json"].read_text())["settings"]["pushes"] is True
+    assert "termination; the run's pushes (its interval events), no observation noise" in res["paths"]["md"].read_text()
+
+
 def test_evaluate_writes_the_table_with_all_rows(run_dir, tmp_path):
     res = evaluate([("baseline", run_dir)], default_cases(), tmp_path / "eval", num_envs=2, device="cpu")
     md = res["paths"]["md"].read_text()

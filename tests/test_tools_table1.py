@@ -212,3 +212,32 @@ def test_pooling_refuses_the_same_evaluation_twice_and_one_without_world_counts(
     with pytest.raises(SystemExit):
         main([f"proposed={seed42}", f"proposed={bare}"])
     assert "cannot be pooled" in capsys.readouterr().err
+
+
+PROTOCOL_SETTINGS = {"lin_vel_x": 0.6, "max_time_s": 60.0, "randomization": True, "pushes": False, "overrides": [],
+                     "cases": [{"terrain": t, "level": lv, "difficulty": d} for t in ("flat", "height")
+                               for lv, d in (("mid", 0.5), ("high", 1.0))]}
+
+
+@pytest.mark.parametrize("change, named", [
+    ({"pushes": True}, "pushes True (the protocol's: False)"),
+    ({"overrides": ["env.terrain.stone_length_hard=0.13"]}, "overrides ['env.terrain.stone_length_hard=0.13']"),
+    ({"lin_vel_x": 0.8}, "lin_vel_x 0.8 (the protocol's: 0.6)"),
+    ({"max_time_s": 30.0}, "max_time_s 30.0"),
+    ({"randomization": False}, "randomization False"),
+    ({"cases": [{"terrain": "height", "level": "mid", "difficulty": 0.3}]},
+     "'Height-varying (mid)' at d = 0.3 (the protocol's: 0.5)"),
+])
+def test_an_evaluation_off_the_protocol_is_refused_and_says_what_differs(tmp_path, change, named):
+    """Rows named 'mid' and 'high' at other difficulties, pushes, other commands or changed configs
+    would put numbers measured another way beside the paper's; the protocol's own settings pass."""
+    path = _results(tmp_path / "p.json", "proposed", RATES, _pipeline(1000, 3000))
+    data = json.loads(path.read_text())
+    data["settings"].update(PROTOCOL_SETTINGS)
+    path.write_text(json.dumps(data))
+    assert read_column("proposed", str(path)).rates["Height-varying (mid)"] == 0.5
+    data["settings"].update(change)
+    path.write_text(json.dumps(data))
+    with pytest.raises(ConfigError, match="not evaluated on Table I's protocol") as err:
+        read_column("proposed", str(path))
+    assert named in str(err.value)

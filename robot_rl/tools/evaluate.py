@@ -8,7 +8,9 @@ checkpoint, ``num_envs`` worlds all get a course of that type drawn at exactly t
 world runs until its FIRST termination and is masked afterwards (its later episodes are not
 counted). A world succeeds when that first ending is the ``course_completed`` time-out (both
 midsoles past the success line). No pushes, no observation noise, a constant forward command.
-A world still walking at the time limit counts as a failure ('time_limit').
+A world still walking at the time limit counts as a failure ('time_limit'). ``--pushes`` keeps the
+runs' pushes for a robustness check beside the table; ``robot-rl table1`` takes only evaluations
+made on the protocol (``table1.protocol_departures``).
 
 Several ``--seed`` values draw that many sets of courses: each cell then pools the worlds of every
 seed (``num_envs`` x seeds), and the per-seed rates are kept beside the pooled one. Every cell
@@ -274,11 +276,13 @@ def run_first_episodes(env: ManagerBasedRLEnv, policy: torch.nn.Module, track_en
 
 
 def evaluate_case(loaded: LoadedPolicy, case: EvalCase, num_envs: int, device: str, *, lin_vel_x: float = 0.6,
-                  max_time_s: float = 60.0, randomization: bool = True, seed: int = 0) -> CaseResult:
+                  max_time_s: float = 60.0, randomization: bool = True, seed: int = 0,
+                  pushes: bool = False) -> CaseResult:
     """Run one checkpoint on one case (a fresh env of the checkpoint's task)."""
     t0 = time.time()
     cfg = evaluation_env_cfg(loaded.run_cfg.env, num_envs, parse_terrain(case.terrain), case.difficulty,
-                             lin_vel_x=lin_vel_x, max_time_s=max_time_s, randomization=randomization, seed=seed)
+                             lin_vel_x=lin_vel_x, max_time_s=max_time_s, randomization=randomization, seed=seed,
+                             pushes=pushes)
     env = ManagerBasedRLEnv(cfg, device=device)
     try:
         out = run_first_episodes(env, loaded.policy)
@@ -331,8 +335,9 @@ def write_tables(results: list[CaseResult], pooled: list[PooledResult], rows: li
     seeds = list(dict.fromkeys(r.seed for r in results))  # evaluation order, as in each cell's seed_rates
     pooled_from = f" ({len(seeds)} seeds of courses pooled: {', '.join(map(str, seeds))})" if len(seeds) > 1 else ""
     md.append("")
+    pushes = "the run's pushes (its interval events)" if settings.get("pushes") else "no pushes"
     md.append(f"Success rate over {'/'.join(map(str, n))} envs per cell{pooled_from}, each run until its first "
-              f"termination; no pushes, no observation noise, fixed difficulty. In brackets: the 95 % Wilson "
+              f"termination; {pushes}, no observation noise, fixed difficulty. In brackets: the 95 % Wilson "
               f"score interval.")
     if len(seeds) > 1:
         md += ["", "Per seed (in the order " + ", ".join(map(str, seeds)) + "):", ""]
@@ -389,12 +394,13 @@ def plot_tracking(trace: dict[str, list[float]], title: str, path: Path) -> Path
 def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[EvalCase], out_dir: str | Path,
              num_envs: int | None = None, device: str = "auto", lin_vel_x: float = 0.6, max_time_s: float = 60.0,
              randomization: bool = True, seed: int | Sequence[int] = 0, plots: bool = True,
-             overrides: Sequence[str] = ()) -> dict:
+             overrides: Sequence[str] = (), pushes: bool = False) -> dict:
     """Evaluate labelled checkpoints on every case; writes the tables and plots, returns their paths
     and the results (``{"paths": ..., "results": [CaseResult], "pooled": [PooledResult], "plots": [...]}``).
 
     ``seed``: one env seed, or several: each case then runs once per seed (other courses, the same
-    for every checkpoint) and the table pools their worlds.
+    for every checkpoint) and the table pools their worlds. ``pushes`` keeps the runs' interval
+    events (``evaluation_env_cfg``); ``robot-rl table1`` refuses such an evaluation.
 
     The tables are rewritten after every case run, marked ``settings.complete = false`` with the
     runs done so far until the last one, so an evaluation stopped by a deadline (a device call's
@@ -412,7 +418,8 @@ def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[Eval
     results, plots_written, provenance_of = [], [], {}
     rows = [c.row for c in cases]
     settings = {"num_envs": num_envs, "device": dev, "lin_vel_x": lin_vel_x, "max_time_s": max_time_s,
-                "randomization": randomization, "seed": seeds[0], "seeds": seeds, "overrides": list(overrides),
+                "randomization": randomization, "pushes": pushes, "seed": seeds[0], "seeds": seeds,
+                "overrides": list(overrides),
                 "cases": [asdict(c) for c in cases], "checkpoints": {lab: str(p) for lab, p in checkpoints},
                 "plots": plots_written, "evaluated_on": provenance(dev),
                 "provenance": provenance_of}  # what trained each column: stages, sessions, cards, commits
@@ -429,7 +436,7 @@ def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[Eval
         for case in cases:
             for s in seeds:
                 res = evaluate_case(loaded, case, num_envs, dev, lin_vel_x=lin_vel_x, max_time_s=max_time_s,
-                                    randomization=randomization, seed=s)
+                                    randomization=randomization, seed=s, pushes=pushes)
                 results.append(res)
                 if plots and s == seeds[0]:
                     p = plot_tracking(res.trace, f"{label}: {case.row}, world 0",
@@ -473,6 +480,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vx", type=float, default=0.6, help="forward command [m/s]")
     p.add_argument("--max-time-s", type=float, default=60.0, help="time limit of an episode [s] (a failure)")
     p.add_argument("--no-randomization", action="store_true", help="drop the startup randomisation events too")
+    p.add_argument("--pushes", action="store_true",
+                   help="keep the runs' pushes (interval events, as trained; their interval and size can be "
+                        "changed by --override env.events.push...): a robustness check, not Table I's protocol")
     p.add_argument("--seed", type=int, nargs="+", default=[0],
                    help="env seed(s): the same courses for every checkpoint; several seeds pool their worlds")
     p.add_argument("--out", default=None, help="output folder (default logs/eval/<date-time>)")
@@ -495,7 +505,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = args.out or f"logs/eval/{time.strftime('%Y-%m-%d_%H-%M-%S')}"
     res = evaluate(specs, cases, out, num_envs=args.num_envs, device=args.device, lin_vel_x=args.vx,
                    max_time_s=args.max_time_s, randomization=not args.no_randomization, seed=args.seed,
-                   plots=not args.no_plots, overrides=args.override)
+                   plots=not args.no_plots, overrides=args.override, pushes=args.pushes)
     print(res["paths"]["md"].read_text(), end="")
     log.info("wrote %s", ", ".join(str(p) for p in res["paths"].values()))
     return 0

@@ -124,6 +124,7 @@ def evaluation_env_cfg(
     max_time_s: float | None = 60.0,
     randomization: bool = True,
     seed: int | None = None,
+    pushes: bool = False,
 ) -> EnvCfg:
     """A copy of a run's env config set up for evaluation (the paper's Table I protocol).
 
@@ -134,7 +135,9 @@ def evaluation_env_cfg(
     * a constant forward command ``lin_vel_x`` [m/s] with no standing worlds (None keeps the run's);
     * a time limit of ``max_time_s`` (None keeps the run's) -- a world still walking then is
       reported as 'time_limit', not as a success;
-    * ``randomization=False`` also drops the startup events (friction, masses).
+    * ``randomization=False`` also drops the startup events (friction, masses);
+    * ``pushes=True`` keeps the run's interval events (its pushes, at the magnitude and interval it
+      trained with): a robustness check beside Table I, not its protocol.
     """
     cfg = copy.deepcopy(cfg)
     cfg.num_envs = num_envs
@@ -144,7 +147,7 @@ def evaluation_env_cfg(
         group.enable_noise = False
     cfg.curriculum = {}
     cfg.events = {name: ev for name, ev in cfg.events.items()
-                  if ev.mode != "interval" and (randomization or ev.mode != "startup")}
+                  if (pushes or ev.mode != "interval") and (randomization or ev.mode != "startup")}
     if terrain is not None:
         terrain = TerrainType(terrain)
         cfg.terrain.flat_ground = terrain == TerrainType.FLAT_GROUND

@@ -15,7 +15,9 @@ issue's "where a column got less training, say how much".
 A column given several times (``proposed=seed42.json proposed=seed1.json``: policies of one recipe,
 e.g. its training seeds) pools their worlds per cell, so the cell is the recipe's success rate rather
 than one policy's; its provenance line lists each policy's training, evaluation and four rates. The
-same evaluation given twice is refused (the same worlds counted twice).
+same evaluation given twice is refused (the same worlds counted twice), and so is one not made on
+Table I's protocol (``protocol_departures``: pushes kept, changed configs, another command, time
+limit or difficulty), whose numbers would not compare with the paper's.
 
 A column's own story (how its run started, what else was tried) goes in ``--note COLUMN=TEXT`` or,
 so the table can be built again from files in the repository, in a YAML file of ``column: text``
@@ -31,6 +33,7 @@ from pathlib import Path
 from typing import Sequence
 
 from robot_rl.config import ConfigError, load_yaml
+from robot_rl.tools.evaluate import DEFAULT_DIFFICULTIES, EvalCase
 from robot_rl.tools.results_file import read_results_column
 from robot_rl.training.stage_sessions import inherited_phrase, summarize
 from robot_rl.utils.files import atomic_write_text
@@ -49,6 +52,24 @@ PAPER = {  # PLANC Table I (numbers page): success rate over 4096 envs
 }
 PPO_STAGES = ("teacher", "finetune")
 """Pipeline stages trained by PPO (the distillation is behaviour cloning)."""
+PROTOCOL = {"lin_vel_x": 0.6, "max_time_s": 60.0, "randomization": True, "pushes": False, "overrides": []}
+"""Table I's evaluation settings (``robot-rl evaluate``'s defaults): forward command [m/s], episode
+limit [s], startup randomisation kept, no pushes, the runs' configs unchanged."""
+
+
+def protocol_departures(settings: dict) -> list[str]:
+    """How an evaluation's recorded settings depart from Table I's protocol (empty when they do not):
+    ``PROTOCOL``'s values and the rows' difficulties (mid d = 0.5, high d = 1.0). A setting an older
+    results.json does not record (``pushes`` came later) is taken as the protocol's: no evaluation
+    could change it then."""
+    out = [f"{key} {settings[key]!r} (the protocol's: {want!r})" for key, want in PROTOCOL.items()
+           if key in settings and settings[key] != want]
+    wanted = dict(DEFAULT_DIFFICULTIES)
+    for case in settings.get("cases", []):
+        c = EvalCase(**case)
+        if c.row in ROWS and c.difficulty != wanted.get(c.level):
+            out.append(f"'{c.row}' at d = {c.difficulty} (the protocol's: {wanted.get(c.level)})")
+    return out
 
 
 @dataclass
@@ -95,6 +116,11 @@ def read_column(name: str, spec: str) -> Column:
     cells = data.get("pooled") or data.get("details", [])
     envs = {d["row"]: int(d["num_envs"]) for d in cells if d.get("label") == label}
     settings = data.get("settings", {})
+    departures = protocol_departures(settings)
+    if departures:
+        raise ConfigError(f"{p} ({label}) was not evaluated on Table I's protocol: {'; '.join(departures)}. "
+                          "Evaluate it again with robot-rl evaluate's defaults (--terrains flat height) "
+                          "to put it in the table")
     col = Column(name=name, rates=rates, num_envs=envs, source=f"{p}:{label}")
     prov = (settings.get("provenance") or {}).get(label) or {}
     stages = prov.get("pipeline_stages")
