@@ -4,6 +4,7 @@
 #
 #   robot-rl table1 baseline=docs/device/eval_baseline_stones2469_h100_4096.json:baseline_stones
 #     no_momentum=docs/device/eval_no_momentum4168_h100_4096.json:no_momentum
+#     no_momentum=docs/device/eval_no_momentum_seed1_3789_h100_4096.json:no_momentum
 #     fixed_T=docs/device/eval_fixed_T4270_h200_4096.json:fixed_T
 #     proposed=docs/device/eval_finetune5981_h100_4096.json:proposed
 #     proposed=docs/device/eval_proposed_seed1_5981_h100_4096.json:proposed_seed1
@@ -18,27 +19,29 @@ baseline: >-
   (`docs/device/eval_baseline_stones1581_h100_4096.json`).
 
 no_momentum: >-
-  Finetuned from the distilled student in three calls that the record keeps (NVIDIA H200 0 -> 622,
-  evaluated 0.981 / 0.001 / 0.582 / 0.000, `docs/device/eval_no_momentum621_h200_4096.json`; NVIDIA
-  H100 622 -> 2416 and 2416 -> 4169) and one it does not: in the fifteenth session 622 -> 1006 on
-  the H200, evaluated 1.000 / 0.213 / 0.995 / 0.014
+  Two training seeds of the same recipe, their 4096 worlds per case pooled. Seed 42 (2026-12-14/17)
+  was finetuned from the distilled student in three calls that the record keeps (NVIDIA H200 0 ->
+  622, evaluated 0.981 / 0.001 / 0.582 / 0.000, `docs/device/eval_no_momentum621_h200_4096.json`;
+  NVIDIA H100 622 -> 2416 and 2416 -> 4169) and one it does not: in the fifteenth session 622 ->
+  1006 on the H200, evaluated 1.000 / 0.213 / 0.995 / 0.014
   (`docs/device/eval_no_momentum1005_h200_4096.json`), whose checkpoint was lost to a pipeline bug
-  (fixed in 2daf3b3), so the sixteenth session trained on from 621 again. The distillation got 129
-  iterations (the proposed policies' 562, mostly on 32 CPU worlds, and 154) and the finetune 4169
-  (theirs 5982). One training seed (42; a second, seed 1, was started on 2026-12-23, its teacher at
-  3006 iterations, `runs/no_momentum_seed1_s47/`). At this budget it scores within 0.004 of the
-  proposed column's two pooled policies in every case, so the paper's gap on height-varying high
-  (0.941 against 0.972) is not reproduced. Its teacher walks one stone per step where the proposed
-  seed-42 teacher takes two, but the proposed seed-1 teacher walks one stone per step too and its
-  finetune climbed the curriculum faster than this column's: both differences are the seeds', not
-  the variants' (`docs/training.md`).
+  (fixed in 2daf3b3), so the sixteenth session trained on from 621 again. Seed 1 (2026-12-23,
+  `runs/no_momentum_seed1_s48/`) got 3006 teacher, 153 distillation and 3790 finetune iterations,
+  all at 4096 worlds on one H100; its teacher's second call is recorded as `8d510b4+dirty` because
+  it was made without `ROBOT_RL_COMMIT` (the code was 8d510b4's). The distillations got 129 and 153
+  iterations (the proposed policies' 562, mostly on 32 CPU worlds, and 154), the finetunes 4169 and
+  3790 (theirs 5982 each). Pooled, the column scores within 0.006 of the proposed column in every
+  case, above it on height-varying stones; the seed-1 pair (same training seed, both one stone per
+  step) differs by one world on height-varying mid and five on high (4095 and 4083 against 4096
+  and 4078). The paper's gap on height-varying high (0.941 against 0.972) is not reproduced at
+  these budgets (`docs/training.md`).
 
 fixed_T: >-
   Its student steps in place: 3942 of the 4096 flat-mid episodes end `stalled` (3103-3667 in the
   other three cases, the rest off the course or fallen), 0.34 m walked on average there. The paper's
   column (1 / 1 / 0.999 / 0.879) is not reproduced. Of six fixed-T teacher runs two learned their
   courses, where both proposed teachers (training seeds 42 and 1, `runs/proposed_seed1_s45/`) and
-  both no-momentum ones (seeds 42 and 1, `runs/no_momentum_seed1_s47/`) did: training seed 42
+  both no-momentum ones (seeds 42 and 1, `runs/no_momentum_seed1_s48/`) did: training seed 42
   (2026-12-14; its first pipeline, 1805 teacher iterations, scored 0 / 0 / 0 / 0 at 34 % of the
   budget, `docs/device/eval_fixed_T1044_h100_4096.json`; trained on to 4042 its completion never
   passed 0.43), seed 1 (0.98 from ~2600 on, walking one stone per step, in a run whose checkpoint
