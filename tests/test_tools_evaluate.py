@@ -95,9 +95,11 @@ def test_pushes_kept_on_request_move_the_robot(tmp_path):
 
 def test_an_evaluation_with_pushes_says_so(run_dir, tmp_path):
     res = evaluate([("a", run_dir)], [EvalCase("flat", "mid", 0.5)], tmp_path, num_envs=2, device="cpu",
-                   plots=False, pushes=True)
+                   plots=False, pushes=True, overrides=["env.events.push.interval_range_s=[2,4]"])
     assert json.loads(res["paths"]["json"].read_text())["settings"]["pushes"] is True
-    assert "termination; the run's pushes (its interval events), no observation noise" in res["paths"]["md"].read_text()
+    md = res["paths"]["md"].read_text()
+    assert "termination; the run's pushes (its interval events), no observation noise" in md
+    assert "Overrides of the runs' configs: `env.events.push.interval_range_s=[2,4]`." in md
 
 
 def test_evaluate_writes_the_table_with_all_rows(run_dir, tmp_path):

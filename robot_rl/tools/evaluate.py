@@ -339,6 +339,8 @@ def write_tables(results: list[CaseResult], pooled: list[PooledResult], rows: li
     md.append(f"Success rate over {'/'.join(map(str, n))} envs per cell{pooled_from}, each run until its first "
               f"termination; {pushes}, no observation noise, fixed difficulty. In brackets: the 95 % Wilson "
               f"score interval.")
+    if settings.get("overrides"):  # what the numbers were measured under (e.g. harder pushes, other stones)
+        md.append("Overrides of the runs' configs: " + ", ".join(f"`{o}`" for o in settings["overrides"]) + ".")
     if len(seeds) > 1:
         md += ["", "Per seed (in the order " + ", ".join(map(str, seeds)) + "):", ""]
         md += _markdown(header, table_rows(pooled, rows, labels,
