@@ -17,7 +17,7 @@ e.g. its training seeds) pools their worlds per cell, so the cell is the recipe'
 than one policy's; its provenance line lists each policy's training, evaluation and four rates. The
 same evaluation given twice is refused (the same worlds counted twice), and so is one not made on
 Table I's protocol (``protocol_departures``: pushes kept, changed configs, another command, time
-limit or difficulty), whose numbers would not compare with the paper's.
+limit, startup randomisation or difficulty), whose numbers would not compare with the paper's.
 
 A column's own story (how its run started, what else was tried) goes in ``--note COLUMN=TEXT`` or,
 so the table can be built again from files in the repository, in a YAML file of ``column: text``
