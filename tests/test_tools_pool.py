@@ -91,3 +91,37 @@ def test_bad_sources_say_what_to_give(tmp_path):
         read_case_results(str(tmp_path / "missing.json"), "A")
     with pytest.raises(SystemExit):
         main(["no-equals-sign", "--out", str(tmp_path / "o")])
+
+
+def _with_settings(path, **settings):
+    data = json.loads(path.read_text())
+    data["settings"].update(settings)
+    path.write_text(json.dumps(data))
+    return path
+
+
+def test_evaluations_made_under_other_conditions_are_not_pooled(tmp_path):
+    """Pushed worlds pooled with push-free ones (or other overrides) would give a cell measured two
+    ways under one footnote: refused, naming the condition and both values."""
+    calm = _results(tmp_path / "calm.json", [_case("run", MID, 98, seed=0)])
+    pushed = _with_settings(_results(tmp_path / "pushed.json", [_case("run", MID, 60, seed=1)]), pushes=True)
+    with pytest.raises(ConfigError, match=r"pushes True where .*calm.json had pushes False"):
+        pool_sources([("A", str(calm)), ("A", str(pushed))])
+    harder = _with_settings(_results(tmp_path / "harder.json", [_case("run", MID, 50, seed=2)]), pushes=True,
+                            overrides=["env.events.push.interval_range_s=[2,4]"])
+    with pytest.raises(ConfigError, match=r"overrides \['env.events.push.interval_range_s=\[2,4\]'\] where"):
+        pool_sources([("A", str(pushed)), ("B", str(harder))])  # across labels too: one table, one footnote
+
+
+def test_a_pool_of_pushed_evaluations_says_so(tmp_path):
+    a = _with_settings(_results(tmp_path / "a.json", [_case("run", MID, 60, seed=0)]), pushes=True,
+                       overrides=["env.events.push.interval_range_s=[2,4]"])
+    b = _with_settings(_results(tmp_path / "b.json", [_case("run", MID, 70, seed=1)]), pushes=True,
+                       overrides=["env.events.push.interval_range_s=[2,4]"])
+    assert main([f"A={a}", f"A={b}", "--out", str(tmp_path / "o")]) == 0
+    md = (tmp_path / "o" / "table.md").read_text()
+    assert f"| {MID} | 0.650 [" in md  # 130 of 200
+    assert "the run's pushes (its interval events)" in md
+    assert "Overrides of the runs' configs: `env.events.push.interval_range_s=[2,4]`." in md
+    saved = json.loads((tmp_path / "o" / "results.json").read_text())["settings"]
+    assert saved["pushes"] is True and len(saved["pooled_from"]) == 2

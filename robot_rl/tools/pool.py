@@ -23,7 +23,7 @@ from typing import Sequence
 
 from robot_rl.config import ConfigError
 from robot_rl.tools.evaluate import CaseResult, PooledResult, pool_results, write_tables
-from robot_rl.tools.results_file import read_results_column
+from robot_rl.tools.results_file import conditions, read_results_column
 
 log = logging.getLogger(__name__)
 
@@ -49,7 +49,7 @@ def read_case_results(spec: str, label: str) -> tuple[list[CaseResult], dict]:
     source = {"label": label, "results": str(p), "column": column,
               "seeds": sorted({r.seed for r in results}), "checkpoint": prov.get("checkpoint"),
               "iteration": prov.get("iteration"), "evaluated_on": settings.get("evaluated_on"),
-              "num_envs": settings.get("num_envs")}
+              "num_envs": settings.get("num_envs"), "conditions": conditions(settings)}
     return results, source
 
 
@@ -57,7 +57,9 @@ def pool_sources(items: Sequence[tuple[str, str]]) -> tuple[list[CaseResult], li
     """The case results of every ``(label, spec)``, ordered by label (first given), row (first seen)
     and course seed, and one source record per item.
 
-    Raises ``ConfigError`` when a (label, row, course seed) occurs twice."""
+    Raises ``ConfigError`` when a (label, row, course seed) occurs twice, or when the sources were
+    evaluated under different conditions (``results_file.conditions``: pushes, overrides, command,
+    time limit, randomisation), which one table and its one footnote cannot hold."""
     results, sources, seen = [], [], set()
     for label, spec in items:
         rs, source = read_case_results(spec, label)
@@ -71,6 +73,12 @@ def pool_sources(items: Sequence[tuple[str, str]]) -> tuple[list[CaseResult], li
             seen.add(key)
         results += rs
         sources.append(source)
+        first = sources[0]
+        differ = [k for k, v in source["conditions"].items() if v != first["conditions"][k]]
+        if differ:
+            raise ConfigError(f"{label}={spec} was evaluated with " + ", ".join(
+                f"{k} {source['conditions'][k]!r}" for k in differ) + f" where {first['results']} had " +
+                ", ".join(f"{k} {first['conditions'][k]!r}" for k in differ) + "; pool evaluations made alike")
     labels = list(dict.fromkeys(label for label, _ in items))
     for label in labels:  # one label should be one policy: say so when its sources disagree
         iterations = {s["iteration"] for s in sources if s["label"] == label and s["iteration"] is not None}
@@ -114,6 +122,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     pooled = pool_results(results)
     spread = (["", "Across the columns (each column's pooled rate):", ""] + spread_rows(pooled, rows, labels)
               if a.spread and len(labels) > 1 else [])
-    paths = write_tables(results, pooled, rows, labels, Path(a.out), {"pooled_from": sources}, extra_md=spread)
+    # the sources' shared conditions, so the footnote says whether they were pushed and what was overridden
+    settings = dict(sources[0]["conditions"], pooled_from=sources)
+    paths = write_tables(results, pooled, rows, labels, Path(a.out), settings, extra_md=spread)
     print(paths["md"].read_text(), end="")
     return 0

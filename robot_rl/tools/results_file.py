@@ -1,4 +1,5 @@
-"""Reading ``robot-rl evaluate``'s results.json by ``path`` or ``path:column``, as table1 and pool take it."""
+"""Reading ``robot-rl evaluate``'s results.json by ``path`` or ``path:column``, as table1 and pool take
+it, and the conditions an evaluation was made under."""
 
 from __future__ import annotations
 
@@ -6,6 +7,17 @@ import json
 from pathlib import Path
 
 from robot_rl.config import ConfigError
+
+PROTOCOL = {"lin_vel_x": 0.6, "max_time_s": 60.0, "randomization": True, "pushes": False, "overrides": []}
+"""Table I's evaluation conditions (``robot-rl evaluate``'s defaults): forward command [m/s], episode
+limit [s], startup randomisation kept, no pushes, the runs' configs unchanged."""
+
+
+def conditions(settings: dict) -> dict:
+    """An evaluation's recorded conditions (``PROTOCOL``'s keys) from its ``settings``. One an older
+    results.json does not record reads as the protocol's: ``pushes`` came later, before it no
+    evaluation could push."""
+    return {key: settings.get(key, default) for key, default in PROTOCOL.items()}
 
 
 def read_results_column(spec: str, name: str, *, first_by_default: bool) -> tuple[Path, dict, str]:

@@ -34,7 +34,7 @@ from typing import Sequence
 
 from robot_rl.config import ConfigError, load_yaml
 from robot_rl.tools.evaluate import DEFAULT_DIFFICULTIES, EvalCase
-from robot_rl.tools.results_file import read_results_column
+from robot_rl.tools.results_file import PROTOCOL, conditions, read_results_column
 from robot_rl.training.stage_sessions import inherited_phrase, summarize
 from robot_rl.utils.files import atomic_write_text
 
@@ -52,18 +52,13 @@ PAPER = {  # PLANC Table I (numbers page): success rate over 4096 envs
 }
 PPO_STAGES = ("teacher", "finetune")
 """Pipeline stages trained by PPO (the distillation is behaviour cloning)."""
-PROTOCOL = {"lin_vel_x": 0.6, "max_time_s": 60.0, "randomization": True, "pushes": False, "overrides": []}
-"""Table I's evaluation settings (``robot-rl evaluate``'s defaults): forward command [m/s], episode
-limit [s], startup randomisation kept, no pushes, the runs' configs unchanged."""
 
 
 def protocol_departures(settings: dict) -> list[str]:
     """How an evaluation's recorded settings depart from Table I's protocol (empty when they do not):
-    ``PROTOCOL``'s values and the rows' difficulties (mid d = 0.5, high d = 1.0). A setting an older
-    results.json does not record (``pushes`` came later) is taken as the protocol's: no evaluation
-    could change it then."""
-    out = [f"{key} {settings[key]!r} (the protocol's: {want!r})" for key, want in PROTOCOL.items()
-           if key in settings and settings[key] != want]
+    ``results_file.PROTOCOL``'s conditions and the rows' difficulties (mid d = 0.5, high d = 1.0)."""
+    out = [f"{key} {value!r} (the protocol's: {PROTOCOL[key]!r})" for key, value in conditions(settings).items()
+           if value != PROTOCOL[key]]
     wanted = dict(DEFAULT_DIFFICULTIES)
     for case in settings.get("cases", []):
         c = EvalCase(**case)
