@@ -241,3 +241,14 @@ def test_an_evaluation_off_the_protocol_is_refused_and_says_what_differs(tmp_pat
     with pytest.raises(ConfigError, match="not evaluated on Table I's protocol") as err:
         read_column("proposed", str(path))
     assert named in str(err.value)
+
+
+def test_the_protocol_is_what_robot_rl_evaluate_does_by_default():
+    """table1 refuses what departs from results_file.PROTOCOL, so evaluate's defaults must be it."""
+    from robot_rl.tools.evaluate import build_parser
+    from robot_rl.tools.results_file import PROTOCOL
+
+    args = build_parser().parse_args(["x.pt"])
+    assert (args.vx, args.max_time_s, not args.no_randomization, args.pushes, args.override) == (
+        PROTOCOL["lin_vel_x"], PROTOCOL["max_time_s"], PROTOCOL["randomization"], PROTOCOL["pushes"],
+        PROTOCOL["overrides"])
