@@ -54,6 +54,7 @@ from robot_rl.tools.loading import (
     parse_terrain,
 )
 from robot_rl.tools.reference_view import COM_X, SWING_X, reference_signals
+from robot_rl.tools.results_file import PROTOCOL
 from robot_rl.training.pipeline import manifest_behind_checkpoint, manifest_of, provenance
 from robot_rl.utils.files import atomic_write_text
 
@@ -479,8 +480,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"terrain rows (default {' '.join(DEFAULT_TERRAINS)})")
     p.add_argument("--difficulties", nargs="+", default=[f"{n}={d}" for n, d in DEFAULT_DIFFICULTIES],
                    help="name=d pairs (default mid=0.5 high=1.0)")
-    p.add_argument("--vx", type=float, default=0.6, help="forward command [m/s]")
-    p.add_argument("--max-time-s", type=float, default=60.0, help="time limit of an episode [s] (a failure)")
+    # Table I's protocol is these defaults (results_file.PROTOCOL, which table1 checks evaluations against)
+    p.add_argument("--vx", type=float, default=PROTOCOL["lin_vel_x"], help="forward command [m/s]")
+    p.add_argument("--max-time-s", type=float, default=PROTOCOL["max_time_s"],
+                   help="time limit of an episode [s] (a failure)")
     p.add_argument("--no-randomization", action="store_true", help="drop the startup randomisation events too")
     p.add_argument("--pushes", action="store_true",
                    help="keep the runs' pushes (interval events, as trained; their interval and size can be "
