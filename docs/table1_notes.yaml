@@ -4,7 +4,7 @@
 #
 #   robot-rl table1 baseline=docs/device/eval_baseline_stones2469_h100_4096.json:baseline_stones
 #     no_momentum=docs/device/eval_no_momentum4168_h100_4096.json:no_momentum
-#     no_momentum=docs/device/eval_no_momentum_seed1_3789_h100_4096.json:no_momentum
+#     no_momentum=docs/device/eval_no_momentum_seed1_4168_h100_4096.json:no_momentum
 #     fixed_T=docs/device/eval_fixed_T4270_h200_4096.json:fixed_T
 #     proposed=docs/device/eval_finetune5981_h100_4096.json:proposed
 #     proposed=docs/device/eval_proposed_seed1_5981_h100_4096.json:proposed_seed1
@@ -26,22 +26,25 @@ no_momentum: >-
   1006 on the H200, evaluated 1.000 / 0.213 / 0.995 / 0.014
   (`docs/device/eval_no_momentum1005_h200_4096.json`), whose checkpoint was lost to a pipeline bug
   (fixed in 2daf3b3), so the sixteenth session trained on from 621 again. Seed 1 (2026-12-23,
-  `runs/no_momentum_seed1_s48/`) got 3006 teacher, 153 distillation and 3790 finetune iterations,
-  all at 4096 worlds on one H100; its teacher's second call is recorded as `8d510b4+dirty` because
+  `runs/no_momentum_seed1_s49/`) got 3006 teacher, 153 distillation and 4169 finetune iterations,
+  all at 4096 worlds on one H100 (at 3790 finetune iterations, the forty-eighth session's end, it
+  scored 1.000 / 1.000 / 1.000 / 0.997, `docs/device/eval_no_momentum_seed1_3789_h100_4096.json`); its teacher's second call is recorded as `8d510b4+dirty` because
   it was made without `ROBOT_RL_COMMIT` (the code was 8d510b4's). The distillations got 129 and 153
-  iterations (the proposed policies' 562, mostly on 32 CPU worlds, and 154), the finetunes 4169 and
-  3790 (theirs 5982 each). Pooled, the column scores within 0.006 of the proposed column in every
+  iterations (the proposed policies' 562, mostly on 32 CPU worlds, and 154), the finetunes 4169 each
+  (theirs 5982 each). Pooled, the column scores within 0.006 of the proposed column in every
   case, above it on height-varying stones; the seed-1 pair (same training seed, both one stone per
-  step) differs by one world on height-varying mid and five on high (4095 and 4083 against 4096
+  step) differs by one world on height-varying mid and twelve on high (4095 and 4090 against 4096
   and 4078). The paper's gap on height-varying high (0.941 against 0.972) is not reproduced at
-  these budgets (`docs/training.md`).
+  these budgets (`docs/training.md`). Off the table, under pushes twice the trained size every 2-4
+  s, the proposed column leads in all four cases, pooled 0.443 / 0.359 / 0.378 / 0.261 against
+  0.368 / 0.286 / 0.324 / 0.220 (`docs/device/eval_pushes_strong_by_variant_h100_8192.md`).
 
 fixed_T: >-
   Its student steps in place: 3942 of the 4096 flat-mid episodes end `stalled` (3103-3667 in the
   other three cases, the rest off the course or fallen), 0.34 m walked on average there. The paper's
   column (1 / 1 / 0.999 / 0.879) is not reproduced. Of six fixed-T teacher runs two learned their
   courses, where both proposed teachers (training seeds 42 and 1, `runs/proposed_seed1_s45/`) and
-  both no-momentum ones (seeds 42 and 1, `runs/no_momentum_seed1_s48/`) did: training seed 42
+  both no-momentum ones (seeds 42 and 1, `runs/no_momentum_seed1_s49/`) did: training seed 42
   (2026-12-14; its first pipeline, 1805 teacher iterations, scored 0 / 0 / 0 / 0 at 34 % of the
   budget, `docs/device/eval_fixed_T1044_h100_4096.json`; trained on to 4042 its completion never
   passed 0.43), seed 1 (0.98 from ~2600 on, walking one stone per step, in a run whose checkpoint

@@ -59,14 +59,33 @@ def test_sources_of_one_label_pool_their_worlds_and_labels_stay_apart(tmp_path, 
     assert data["settings"]["pooled_from"][2]["column"] == "x"  # column y was not taken
 
 
-def test_the_same_courses_twice_are_refused(tmp_path):
+def test_the_same_courses_of_one_checkpoint_twice_are_refused(tmp_path):
     a = _results(tmp_path / "a.json", [_case("run", MID, 98, seed=0)])
-    again = _results(tmp_path / "again.json", [_case("other", MID, 97, seed=0)])
-    with pytest.raises(ConfigError, match="course seed 0 is given twice"):
+    again = _results(tmp_path / "again.json", [_case("run", MID, 97, seed=0)])  # run/model_9.pt again
+    with pytest.raises(ConfigError, match="course seed 0 of checkpoint run/model_9.pt is given twice"):
         pool_sources([("A", str(a)), ("A", str(again))])
-    # under different labels the same seed is fine: two checkpoints on the same courses
+    # under different labels the same seed is fine: two tables' columns on the same courses
     results, _ = pool_sources([("A", str(a)), ("B", str(again))])
     assert [(r.label, r.seed) for r in results] == [("A", 0), ("B", 0)]
+    # files that do not record their checkpoint cannot be told apart, so they count as one
+    for path in (a, again):
+        data = json.loads(path.read_text())
+        del data["settings"]["provenance"]
+        path.write_text(json.dumps(data))
+    with pytest.raises(ConfigError, match="of a checkpoint the file does not record is given twice"):
+        pool_sources([("A", str(a)), ("A", str(again))])
+
+
+def test_training_seeds_of_a_recipe_pool_on_the_same_courses(tmp_path):
+    # two checkpoints (say training seeds 42 and 1) evaluated in one call on course seed 0
+    both = _results(tmp_path / "both.json", [_case("seed42", MID, 90, seed=0), _case("seed1", MID, 96, seed=0)])
+    results, sources = pool_sources([("recipe", f"{both}:seed42"), ("recipe", f"{both}:seed1")])
+    assert [(r.label, r.seed, r.successes) for r in results] == [("recipe", 0, 90), ("recipe", 0, 96)]
+    assert [s["checkpoint"] for s in sources] == ["seed42/model_9.pt", "seed1/model_9.pt"]
+    out = tmp_path / "pooled"
+    assert main([f"recipe={both}:seed42", f"recipe={both}:seed1", "--out", str(out)]) == 0
+    cell = json.loads((out / "results.json").read_text())["pooled"][0]
+    assert (cell["num_envs"], cell["successes"]) == (200, 186)
 
 
 def test_a_label_pooling_different_iterations_is_warned_about(tmp_path, caplog):

@@ -7,10 +7,13 @@ Each ``LABEL=results.json[:COLUMN]`` takes one column of a ``robot-rl evaluate``
 the file's only one) into the table column ``LABEL``. Sources given the same label pool their worlds
 cell by cell, which is what ``robot-rl evaluate --seed 0 1 2`` does within one call: the same
 checkpoint evaluated on other course seeds, say once at seed 0 with the rest of Table I and later at
-seeds 1 and 2. A (label, row, course seed) given twice is refused, since counting the same courses
-twice would narrow the interval without new evidence. ``--spread`` adds a column with the mean and
-range of the labels' pooled rates per row: with one label per training seed of a recipe, that is the
-spread a reader should expect from retraining it.
+seeds 1 and 2; or several checkpoints of one recipe (its training seeds), so the cell is the recipe's
+rate, as ``robot-rl table1`` pools a column. A checkpoint's (row, course seed) given twice under one
+label is refused, since counting the same worlds twice would narrow the interval without new
+evidence (a source whose checkpoint is not recorded counts as the same checkpoint as any other such
+source). ``--spread`` adds a column with the mean and range of the labels' pooled rates per row: with
+one label per training seed of a recipe, that is the spread a reader should expect from retraining
+it.
 """
 
 from __future__ import annotations
@@ -57,7 +60,7 @@ def pool_sources(items: Sequence[tuple[str, str]]) -> tuple[list[CaseResult], li
     """The case results of every ``(label, spec)``, ordered by label (first given), row (first seen)
     and course seed, and one source record per item.
 
-    Raises ``ConfigError`` when a (label, row, course seed) occurs twice, or when the sources were
+    Raises ``ConfigError`` when a (label, checkpoint, row, course seed) occurs twice, or when the sources were
     evaluated under different conditions (``results_file.conditions``: pushes, overrides, command,
     time limit, randomisation), which one table and its one footnote cannot hold."""
     results, sources, seen = [], [], set()
@@ -66,10 +69,14 @@ def pool_sources(items: Sequence[tuple[str, str]]) -> tuple[list[CaseResult], li
         if not rs:
             raise ConfigError(f"{label}={spec}: the column has no case results")
         for r in rs:
-            key = (r.label, r.row, r.seed)
+            # several checkpoints (training seeds) may share courses; one checkpoint's courses count once
+            key = (r.label, source["checkpoint"], r.row, r.seed)
             if key in seen:
-                raise ConfigError(f"{label}: '{r.row}' at course seed {r.seed} is given twice ({spec} again); "
-                                  "pool only evaluations on different course seeds (robot-rl evaluate --seed)")
+                which = (f"checkpoint {source['checkpoint']}" if source["checkpoint"] is not None
+                         else "a checkpoint the file does not record")
+                raise ConfigError(f"{label}: '{r.row}' at course seed {r.seed} of {which} is given twice "
+                                  f"({spec} again); pool only evaluations on different course seeds "
+                                  "(robot-rl evaluate --seed) or of different checkpoints")
             seen.add(key)
         results += rs
         sources.append(source)
@@ -80,11 +87,11 @@ def pool_sources(items: Sequence[tuple[str, str]]) -> tuple[list[CaseResult], li
                 f"{k} {source['conditions'][k]!r}" for k in differ) + f" where {first['results']} had " +
                 ", ".join(f"{k} {first['conditions'][k]!r}" for k in differ) + "; pool evaluations made alike")
     labels = list(dict.fromkeys(label for label, _ in items))
-    for label in labels:  # one label should be one policy: say so when its sources disagree
+    for label in labels:  # a label mixing training budgets is rarely meant: say so
         iterations = {s["iteration"] for s in sources if s["label"] == label and s["iteration"] is not None}
         if len(iterations) > 1:
-            log.warning("%s pools checkpoints of different iterations %s: is that one policy?", label,
-                        sorted(iterations))
+            log.warning("%s pools checkpoints of different iterations %s: one policy's stages, or policies "
+                        "trained for different budgets", label, sorted(iterations))
     rows = list(dict.fromkeys(r.row for r in results))
     results.sort(key=lambda r: (labels.index(r.label), rows.index(r.row), r.seed))
     return results, sources
