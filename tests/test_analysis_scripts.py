@@ -1,4 +1,5 @@
-"""The analysis scripts: gait_stats and reward_by_step on the shipped policies (CPU, 2 worlds), plot_training on hand-written events."""
+"""The analysis scripts: gait_stats, reward_by_step and touchdown_momentum on the shipped policies (CPU, 2 worlds),
+plot_training on hand-written events."""
 
 import json
 from pathlib import Path
@@ -8,6 +9,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 STUDENT = ROOT / "policies" / "g1_stones_student_finetuned" / "model_5981.pt"
 BASELINE = ROOT / "policies" / "g1_stones_baseline" / "model_2469.pt"
+NO_MOMENTUM = ROOT / "policies" / "g1_stones_no_momentum" / "model_4168.pt"
 
 
 def test_gait_stats_counts_steps_of_two_policies(tmp_path, capsys, load_script):
@@ -42,6 +44,27 @@ def test_reward_by_step_splits_the_planner_steps(capsys, load_script):
     assert paid and all(0.0 <= v <= 10.0 for v in paid)
     with pytest.raises(SystemExit):  # no planner, no steps to split by
         load_script("reward_by_step").main([str(BASELINE), "--num-envs", "1", "--seconds", "0.1"])
+
+
+def test_touchdown_momentum_reads_u_des_at_real_touchdowns(tmp_path, load_script):
+    out = tmp_path / "td.json"
+    script = load_script("touchdown_momentum")
+    assert script.main([f"proposed={STUDENT}", f"no_momentum={NO_MOMENTUM}", "--terrain", "flat", "--difficulty",
+                        "0.0", "--num-envs", "2", "--seconds", "3", "--json", str(out)]) == 0
+    report = json.loads(out.read_text())["policies"]
+    for label in ("proposed", "no_momentum"):
+        s = report[label]["summary"]
+        # 2 s after the settling second at 0.34-0.49 s per step: a few touchdowns per world
+        assert 4 <= s["touchdowns"] <= 16, s
+        # the planner switches by time: a touchdown falls inside its step, not long after its end
+        assert 0.0 <= s["phase_mean"] <= 1.1, s
+        assert abs(s["com_vz_mean"]) < 1.5, s  # a walking CoM, not a fall
+    # the ablation's planner asks for no landing velocity at all; the proposed one does
+    assert report["no_momentum"]["summary"]["u_des_abs_mean"] == 0.0
+    assert report["no_momentum"]["summary"]["correlation"] != report["no_momentum"]["summary"]["correlation"]  # nan
+    assert report["proposed"]["summary"]["u_des_abs_mean"] > 0.01
+    with pytest.raises(SystemExit):  # no planner, no u_des
+        script.main([str(BASELINE), "--num-envs", "1", "--seconds", "0.1"])
 
 
 def test_plot_training_draws_two_runs_into_one_figure(tmp_path, load_script):

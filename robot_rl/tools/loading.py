@@ -172,12 +172,13 @@ def evaluation_env_cfg(
 
 
 def diagnostic_env(loaded: LoadedPolicy, num_envs: int, terrain: str, difficulty: float, max_time_s: float,
-                   device: str) -> ManagerBasedRLEnv:
+                   device: str, pushes: bool = False) -> ManagerBasedRLEnv:
     """The evaluation env (``evaluation_env_cfg``) of a loaded policy on one course type for the
-    step-by-step analysis scripts (``scripts/step_trace.py``, ``gait_stats.py``, ``reward_by_step.py``),
-    with the planner left uncompiled: their runs are short, mostly on the CPU, where compiling it
-    costs more than it saves."""
-    cfg = evaluation_env_cfg(loaded.run_cfg.env, num_envs, parse_terrain(terrain), difficulty, max_time_s=max_time_s)
+    step-by-step analysis scripts (``scripts/step_trace.py``, ``gait_stats.py``, ``reward_by_step.py``,
+    ``touchdown_momentum.py``), with the planner left uncompiled: their runs are short, mostly on the
+    CPU, where compiling it costs more than it saves. ``pushes`` keeps the run's pushes."""
+    cfg = evaluation_env_cfg(loaded.run_cfg.env, num_envs, parse_terrain(terrain), difficulty, max_time_s=max_time_s,
+                             pushes=pushes)
     cfg.compile_reference = False
     return ManagerBasedRLEnv(cfg, device=device)
 

@@ -1,0 +1,149 @@
+"""How each policy's CoM lands: its vertical velocity just before touchdown against the planner's target.
+
+    python scripts/touchdown_momentum.py proposed=policies/g1_stones_student_finetuned_seed1/model_5981.pt \
+        no_momentum=policies/g1_stones_no_momentum_seed1/model_4168.pt --terrain height --difficulty 1.0 \
+        --num-envs 16 --seconds 12 [--pushes --override "env.events.push.interval_range_s=[2,4]"] --json td.json
+
+PLANC's momentum shaping is one number per step: the pre-impact vertical CoM velocity ``u_des``
+[m/s] that the planner predicts will bring the next step's angular momentum about the new stance
+foot to the orbit's (the CoM height target ends each step at that rate; the ``no_momentum``
+ablation sets it to 0). This rolls each policy's mean action in the evaluation env of ``robot-rl
+evaluate`` (no noise, fixed difficulty, 0.6 m/s; ``--pushes`` keeps the run's pushes and
+``--override`` changes the config, as in ``robot-rl evaluate``) and finds the touchdowns in the sole
+contacts as ``scripts/gait_stats.py`` does (``robot_rl.tools.gait.touchdowns``, after ``--min-air-s``
+off the ground), after ``--settle-s`` and before the world's first termination. For each it takes
+the control step before the contact: the world-frame vertical velocity of the whole-body CoM, the
+planner's ``u_des`` and the planner's phase in its step (``(t - t_step_start) / T_s``; the planner
+switches steps by time, so a phase below 1 is a foot landing before the plan's step ended). Prints
+per policy the touchdowns counted, the mean phase, the mean and mean magnitude of ``u_des`` and of
+the CoM's vertical velocity, the mean |velocity - u_des| and their correlation over the touchdowns
+(nan when ``u_des`` is constant). It measures whether a student lands the way its planner asks,
+which Table I's success rates do not.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+import torch
+
+
+def rollout_touchdowns(checkpoint: str, terrain: str, difficulty: float, num_envs: int, seconds: float,
+                       settle_s: float, min_air_s: float, pushes: bool, overrides: list[str], device: str) -> dict:
+    """Per touchdown (numpy arrays, one entry each): the planner's ``u_des`` [m/s], the world vertical
+    CoM velocity [m/s] and the planner's phase, all at the control step before the contact; and the
+    number of worlds that ended in the rollout."""
+    from robot_rl.envs.vecenv import RslRlVecEnv
+    from robot_rl.tools.gait import touchdowns
+    from robot_rl.tools.loading import diagnostic_env, load_policy
+
+    loaded = load_policy(checkpoint, device, overrides=overrides)
+    env = diagnostic_env(loaded, num_envs, terrain, difficulty, seconds + 1.0, device, pushes=pushes)
+    if env.reference is None:
+        env.close()
+        raise ValueError(f"{checkpoint}: its task ({loaded.run_cfg.task}) has no planner, so no u_des to land on")
+    vec, planner = RslRlVecEnv(env), env.reference.planner
+    steps = round(seconds / env.step_dt)
+    contact = np.zeros((steps, num_envs, 2), dtype=bool)
+    u_des, com_vz, phase = (np.zeros((steps, num_envs)) for _ in range(3))
+    alive_log = np.zeros((steps, num_envs), dtype=bool)
+    alive = torch.ones(num_envs, dtype=torch.bool)
+    obs = vec.get_observations()
+    try:
+        with torch.inference_mode():
+            for k in range(steps):
+                obs, _, dones, _ = vec.step(loaded.policy(obs))
+                alive &= ~dones.bool().cpu()  # a world that ended in this step shows its reset state
+                # np.array copies: on the CPU .cpu() returns the live buffer, which the next step overwrites
+                contact[k] = np.array(env.robot.contact_flags()[:, :2].cpu())
+                u_des[k] = np.array(planner.output.u_des.cpu())
+                com_vz[k] = np.array(env.robot.com_vel_w[:, 2].cpu())
+                phase[k] = np.array(((env.episode_time_s - planner.t_step_start) / planner.T_s).cpu())
+                alive_log[k] = alive.numpy()
+                if not alive.any():
+                    steps = k + 1
+                    break
+    finally:
+        env.close()
+    events = touchdowns(contact[:steps], min_air_steps=max(1, round(min_air_s / env.step_dt)))
+    counted = events.any(axis=2)  # [T, N]: a touchdown of either foot
+    counted[: max(1, round(settle_s / env.step_dt))] = False  # also: step 0 has no step before it
+    counted &= alive_log[:steps]
+    t, w = np.nonzero(counted)
+    return {"u_des": u_des[t - 1, w], "com_vz": com_vz[t - 1, w], "phase": phase[t - 1, w],
+            "ended": int((~alive).sum())}
+
+
+def summarise(u_des: np.ndarray, com_vz: np.ndarray, phase: np.ndarray) -> dict:
+    """Means over the touchdowns ([m/s]; the phase unitless) and the correlation of the CoM's
+    vertical velocity with ``u_des``."""
+    n = len(u_des)
+    if n == 0:
+        return {"touchdowns": 0}
+    varies = n > 1 and u_des.std() > 0 and com_vz.std() > 0
+    corr = float(np.corrcoef(u_des, com_vz)[0, 1]) if varies else float("nan")
+    return {"touchdowns": n, "phase_mean": float(phase.mean()), "u_des_mean": float(u_des.mean()),
+            "u_des_abs_mean": float(np.abs(u_des).mean()), "com_vz_mean": float(com_vz.mean()),
+            "com_vz_abs_mean": float(np.abs(com_vz).mean()), "error_abs_mean": float(np.abs(com_vz - u_des).mean()),
+            "correlation": corr}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("policies", nargs="+", metavar="[LABEL=]CHECKPOINT",
+                   help="model_<it>.pt or run folders of tasks with the planner (unlabelled: the run folder names it)")
+    p.add_argument("--terrain", default="height", help="flat, height, up_stairs, down_stairs, flat_ground")
+    p.add_argument("--difficulty", type=float, default=1.0)
+    p.add_argument("--num-envs", type=int, default=16)
+    p.add_argument("--seconds", type=float, default=12.0, help="rollout length (each world stops at its first ending)")
+    p.add_argument("--settle-s", type=float, default=1.0, help="touchdowns before this are not counted [s]")
+    p.add_argument("--min-air-s", type=float, default=0.1, help="off the ground this long before a touchdown counts [s]")
+    p.add_argument("--pushes", action="store_true", help="keep the runs' pushes (as robot-rl evaluate --pushes)")
+    p.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE", help="changes to the runs' configs")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--json", default=None, help="write the summaries here")
+    a = p.parse_args(argv)
+
+    from robot_rl.config import ConfigError
+    from robot_rl.tools.loading import parse_labelled
+    from robot_rl.utils.files import atomic_write_text
+
+    specs = []
+    for item in a.policies:
+        try:
+            label, path = parse_labelled(item)
+        except ConfigError as e:
+            p.error(str(e))
+        if not path.exists():
+            p.error(f"{label}: no checkpoint at {path}")
+        specs.append((label, str(path)))
+    report = {"settings": {k: v for k, v in vars(a).items() if k not in ("policies", "json")}, "policies": {}}
+    conditions = ("the runs' pushes" if a.pushes else "no pushes") + "".join(", " + o for o in a.override)
+    print(f"{a.terrain} at d = {a.difficulty}, {a.num_envs} worlds, {a.seconds:g} s, mean action, {conditions}; "
+          "per touchdown, the control step before the contact: the planner's phase in its step, its u_des "
+          "and the CoM's vertical velocity [m/s, world]")
+    print(f"{'policy':>18} {'touchdowns':>10} {'phase':>6} {'u_des':>7} {'|u_des|':>7} {'CoM vz':>7} "
+          f"{'|CoM vz|':>8} {'|err|':>6} {'corr':>6} {'ended':>5}")
+    for label, path in specs:
+        try:
+            r = rollout_touchdowns(path, a.terrain, a.difficulty, a.num_envs, a.seconds, a.settle_s, a.min_air_s,
+                                   a.pushes, a.override, a.device)
+        except ValueError as e:
+            p.error(str(e))
+        s = summarise(r["u_des"], r["com_vz"], r["phase"])
+        report["policies"][label] = {"checkpoint": path, "summary": s, "ended": r["ended"]}
+        if s["touchdowns"]:
+            print(f"{label:>18} {s['touchdowns']:10d} {s['phase_mean']:6.2f} {s['u_des_mean']:+7.3f} "
+                  f"{s['u_des_abs_mean']:7.3f} {s['com_vz_mean']:+7.3f} {s['com_vz_abs_mean']:8.3f} "
+                  f"{s['error_abs_mean']:6.3f} {s['correlation']:6.2f} {r['ended']:5d}")
+        else:
+            print(f"{label:>18} {0:10d} (no touchdown counted) {r['ended']:5d}")
+    if a.json:
+        atomic_write_text(a.json, json.dumps(report, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
