@@ -55,7 +55,10 @@ fixed_T: >-
   one (behaviour-cloning loss 0.061 against 0.021) though the student's inputs predict the step
   phase and the teacher's action about as well as the teacher's own inputs do
   (`docs/device/privileged_observability_s44_cpu.txt`); the finetune's course completion fell from
-  0.76 to 0.03 as its observation noise rose (`docs/training.md`, `runs/fixed_T_seed4_s44/`).
+  0.76 to 0.03 as its observation noise rose (`docs/training.md`, `runs/fixed_T_seed4_s44/`). With
+  the noise raised over 3000 iterations instead of 600, the same student kept walking: at 1584
+  iterations, with half the noise, it completes 16 / 11 / 13 / 0 of 16 courses on the CPU
+  (`runs/fixed_T_slow_ramp_s49/`, `docs/device/eval_fixed_T_slow_ramp1583_cpu16.md`).
 
 proposed: >-
   Two training seeds of the same recipe, their 4096 worlds per case pooled: seed 42 (2026-12-13,
