@@ -59,6 +59,9 @@ def test_touchdown_momentum_reads_u_des_at_real_touchdowns(tmp_path, load_script
         # the planner switches by time: a touchdown falls inside its step, not long after its end
         assert 0.0 <= s["phase_mean"] <= 1.1, s
         assert abs(s["com_vz_mean"]) < 1.5, s  # a walking CoM, not a fall
+        # about one planner step start per touchdown, each with the orbital energy of a walking LIP
+        assert s["E_star"] == 0.6 and abs(s["step_starts"] - s["touchdowns"]) <= 4, s
+        assert 0.0 < s["energy_plus_mean"] < 3.0, s
     # the ablation's planner asks for no landing velocity at all; the proposed one does
     assert report["no_momentum"]["summary"]["u_des_abs_mean"] == 0.0
     assert report["no_momentum"]["summary"]["correlation"] != report["no_momentum"]["summary"]["correlation"]  # nan
