@@ -51,33 +51,15 @@ def rollout_contacts(checkpoint: str, terrain: str, difficulty: float, num_envs:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("policies", nargs="+", metavar="[LABEL=]CHECKPOINT", help="model_<it>.pt or run folders (unlabelled: the run folder names it)")
-    p.add_argument("--terrain", default="flat", help="flat, height, up_stairs, down_stairs, flat_ground")
-    p.add_argument("--difficulty", type=float, default=1.0)
-    p.add_argument("--num-envs", type=int, default=16)
-    p.add_argument("--seconds", type=float, default=15.0, help="rollout length (each world stops at its first ending)")
-    p.add_argument("--settle-s", type=float, default=1.0, help="touchdowns before this are not counted [s]")
-    p.add_argument("--min-air-s", type=float, default=0.1, help="off the ground this long before a touchdown counts [s]")
-    p.add_argument("--min-steps", type=int, default=6, help="worlds with fewer steps are left out of the summary")
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--json", default=None, help="write the summaries and per-world gaits here")
-    a = p.parse_args(argv)
-
-    from robot_rl.config import ConfigError
-    from robot_rl.tools.gait import summarise, touchdowns, world_gaits
-    from robot_rl.tools.loading import parse_labelled
+    from robot_rl.tools.gait import add_rollout_arguments, parse_rollout_arguments, summarise, touchdowns, world_gaits
     from robot_rl.utils.files import atomic_write_text
 
-    specs = []
-    for item in a.policies:
-        try:
-            label, path = parse_labelled(item)  # a bare path is labelled by its run folder
-        except ConfigError as e:
-            p.error(str(e))
-        if not path.exists():
-            p.error(f"{label}: no checkpoint at {path}")
-        specs.append((label, str(path)))
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_rollout_arguments(p, terrain="flat", seconds=15.0,
+                          policies_help="model_<it>.pt or run folders (unlabelled: the run folder names it)")
+    p.add_argument("--min-steps", type=int, default=6, help="worlds with fewer steps are left out of the summary")
+    p.add_argument("--json", default=None, help="write the summaries and per-world gaits here")
+    a, specs = parse_rollout_arguments(p, argv)
     report = {"settings": {k: v for k, v in vars(a).items() if k not in ("policies", "json")}, "policies": {}}
     header = (f"{'policy':>12} {'worlds':>6} {'steps':>6} {'step s':>7} {'step m':>7} {'repeat/100':>10} "
               f"{'T asym':>7} {'L asym':>7} {'L asym p90':>10} {'asym worlds':>11} {'ended':>5} {'alive s':>7}")

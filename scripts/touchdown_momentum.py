@@ -63,15 +63,14 @@ def rollout_touchdowns(checkpoint: str, terrain: str, difficulty: float, num_env
             for k in range(steps):
                 obs, _, dones, _ = vec.step(loaded.policy(obs))
                 alive &= ~dones.bool().cpu()  # a world that ended in this step shows its reset state
-                # np.array copies: on the CPU .cpu() returns the live buffer, which the next step overwrites
-                contact[k] = np.array(env.robot.contact_flags()[:, :2].cpu())
-                u_des[k] = np.array(planner.output.u_des.cpu())
-                com_vz[k] = np.array(env.robot.com_vel_w[:, 2].cpu())
-                phase[k] = np.array(((env.episode_time_s - planner.t_step_start) / planner.T_s).cpu())
+                contact[k] = env.robot.contact_flags()[:, :2].cpu().numpy()
+                u_des[k] = planner.output.u_des.cpu().numpy()
+                com_vz[k] = env.robot.com_vel_w[:, 2].cpu().numpy()
+                phase[k] = ((env.episode_time_s - planner.t_step_start) / planner.T_s).cpu().numpy()
                 alive_log[k] = alive.numpy()
                 started = planner.output.foot_switch.bool().cpu() & alive
-                if k >= settle and started.any():
-                    energy.append(np.array(planner.energy_plus.cpu())[started.numpy()])
+                if k >= settle and started.any():  # boolean indexing copies the live buffer's values
+                    energy.append(planner.energy_plus.cpu().numpy()[started.numpy()])
                 if not alive.any():
                     steps = k + 1
                     break
@@ -106,34 +105,16 @@ def summarise(u_des: np.ndarray, com_vz: np.ndarray, phase: np.ndarray, energy_p
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("policies", nargs="+", metavar="[LABEL=]CHECKPOINT",
-                   help="model_<it>.pt or run folders of tasks with the planner (unlabelled: the run folder names it)")
-    p.add_argument("--terrain", default="height", help="flat, height, up_stairs, down_stairs, flat_ground")
-    p.add_argument("--difficulty", type=float, default=1.0)
-    p.add_argument("--num-envs", type=int, default=16)
-    p.add_argument("--seconds", type=float, default=12.0, help="rollout length (each world stops at its first ending)")
-    p.add_argument("--settle-s", type=float, default=1.0, help="touchdowns before this are not counted [s]")
-    p.add_argument("--min-air-s", type=float, default=0.1, help="off the ground this long before a touchdown counts [s]")
-    p.add_argument("--pushes", action="store_true", help="keep the runs' pushes (as robot-rl evaluate --pushes)")
-    p.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE", help="changes to the runs' configs")
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--json", default=None, help="write the summaries here")
-    a = p.parse_args(argv)
-
-    from robot_rl.config import ConfigError
-    from robot_rl.tools.loading import parse_labelled
+    from robot_rl.tools.gait import add_rollout_arguments, parse_rollout_arguments
     from robot_rl.utils.files import atomic_write_text
 
-    specs = []
-    for item in a.policies:
-        try:
-            label, path = parse_labelled(item)
-        except ConfigError as e:
-            p.error(str(e))
-        if not path.exists():
-            p.error(f"{label}: no checkpoint at {path}")
-        specs.append((label, str(path)))
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_rollout_arguments(p, terrain="height", seconds=12.0, policies_help=(
+        "model_<it>.pt or run folders of tasks with the planner (unlabelled: the run folder names it)"))
+    p.add_argument("--pushes", action="store_true", help="keep the runs' pushes (as robot-rl evaluate --pushes)")
+    p.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE", help="changes to the runs' configs")
+    p.add_argument("--json", default=None, help="write the summaries here")
+    a, specs = parse_rollout_arguments(p, argv)
     report = {"settings": {k: v for k, v in vars(a).items() if k not in ("policies", "json")}, "policies": {}}
     conditions = ("the runs' pushes" if a.pushes else "no pushes") + "".join(", " + o for o in a.override)
     print(f"{a.terrain} at d = {a.difficulty}, {a.num_envs} worlds, {a.seconds:g} s, mean action, {conditions}; "

@@ -18,6 +18,7 @@ termination, after a settling time), on the CPU; the rollout itself is ``scripts
 
 from __future__ import annotations
 
+import argparse
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -164,3 +165,31 @@ def summarise(gaits: list[WorldGait], min_steps: int = 6, asymmetric_above: floa
         time_asymmetry_median=float(np.nanmedian(ta)), length_asymmetry_median=float(np.nanmedian(la)),
         length_asymmetry_p90=float(np.nanpercentile(la, 90)),
         asymmetric_worlds=float(np.mean(la > asymmetric_above)), asymmetric_above=asymmetric_above)
+
+
+def add_rollout_arguments(p: argparse.ArgumentParser, terrain: str, seconds: float, policies_help: str) -> None:
+    """The command-line arguments the touchdown-reading scripts share (``scripts/gait_stats.py``,
+    ``scripts/touchdown_momentum.py``): the policies, one evaluation course type and difficulty, the
+    rollout's worlds and length, the settling time and the air time before a touchdown counts."""
+    p.add_argument("policies", nargs="+", metavar="[LABEL=]CHECKPOINT", help=policies_help)
+    p.add_argument("--terrain", default=terrain, help="flat, height, up_stairs, down_stairs, flat_ground")
+    p.add_argument("--difficulty", type=float, default=1.0)
+    p.add_argument("--num-envs", type=int, default=16)
+    p.add_argument("--seconds", type=float, default=seconds, help="rollout length (each world stops at its first ending)")
+    p.add_argument("--settle-s", type=float, default=1.0, help="touchdowns before this are not counted [s]")
+    p.add_argument("--min-air-s", type=float, default=0.1, help="off the ground this long before a touchdown counts [s]")
+    p.add_argument("--device", default="cpu")
+
+
+def parse_rollout_arguments(p: argparse.ArgumentParser, argv) -> tuple[argparse.Namespace, list[tuple[str, str]]]:
+    """Parse ``argv`` with a parser made by :func:`add_rollout_arguments`; also the policies as
+    ``[(label, path)]``, checked to exist (``loading.existing_checkpoints``; a bad one exits with
+    the parser's usage error before any env is built)."""
+    from robot_rl.config import ConfigError
+    from robot_rl.tools.loading import existing_checkpoints
+
+    a = p.parse_args(argv)
+    try:
+        return a, existing_checkpoints(a.policies)  # a bare path is labelled by its run folder
+    except ConfigError as e:
+        p.error(str(e))

@@ -76,6 +76,20 @@ def parse_labelled(spec: str) -> tuple[str, Path]:
     return run_dir.name or str(p), p
 
 
+def existing_checkpoints(specs: Sequence[str]) -> list[tuple[str, str]]:
+    """``[LABEL=]CHECKPOINT`` command-line items -> ``[(label, path)]`` (``parse_labelled``), checked
+    to exist, so an analysis script stops on a typo before it builds any env.
+
+    Raises ``ConfigError`` naming the item at fault."""
+    out = []
+    for spec in specs:
+        label, path = parse_labelled(spec)
+        if not path.exists():
+            raise ConfigError(f"{label}: no checkpoint at {path}")
+        out.append((label, str(path)))
+    return out
+
+
 def load_policy(checkpoint: str | Path, device: str | None = "auto", label: str | None = None,
                 overrides: Sequence[str] = ()) -> LoadedPolicy:
     """Load a checkpoint's actor (PPO) or student (distillation) for inference on ``device``.
