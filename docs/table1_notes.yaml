@@ -28,8 +28,9 @@ no_momentum: >-
   (fixed in 2daf3b3), so the sixteenth session trained on from 621 again. Seed 1 (2026-12-23,
   `runs/no_momentum_seed1_s49/`) got 3006 teacher, 153 distillation and 4169 finetune iterations,
   all at 4096 worlds on one H100 (at 3790 finetune iterations, the forty-eighth session's end, it
-  scored 1.000 / 1.000 / 1.000 / 0.997, `docs/device/eval_no_momentum_seed1_3789_h100_4096.json`); its teacher's second call is recorded as `8d510b4+dirty` because
-  it was made without `ROBOT_RL_COMMIT` (the code was 8d510b4's). The distillations got 129 and 153
+  scored 1.000 / 1.000 / 1.000 / 0.997, `docs/device/eval_no_momentum_seed1_3789_h100_4096.json`);
+  its teacher's second call is recorded as `8d510b4+dirty` because it was made without
+  `ROBOT_RL_COMMIT` (the code was 8d510b4's). The distillations got 129 and 153
   iterations (the proposed policies' 562, mostly on 32 CPU worlds, and 154), the finetunes 4169 each
   (theirs 5982 each). Pooled, the column scores within 0.006 of the proposed column in every
   case, above it on height-varying stones; the seed-1 pair (same training seed, both one stone per
