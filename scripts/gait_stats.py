@@ -17,36 +17,23 @@ import argparse
 import json
 
 import numpy as np
-import torch
 
 
 def rollout_contacts(checkpoint: str, terrain: str, difficulty: float, num_envs: int, seconds: float,
                      device: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Sole contacts ``[T, N, 2]``, midsole x ``[T, N, 2]`` [m], alive ``[T, N]`` and the control dt [s]."""
-    from robot_rl.envs.vecenv import RslRlVecEnv
-    from robot_rl.tools.loading import diagnostic_env, load_policy
+    from robot_rl.tools.loading import diagnostic_env, load_policy, mean_action_steps
 
     loaded = load_policy(checkpoint, device)
     env = diagnostic_env(loaded, num_envs, terrain, difficulty, seconds + 1.0, device)
-    vec = RslRlVecEnv(env)
     steps = round(seconds / env.step_dt)
     contact = np.zeros((steps, num_envs, 2), dtype=bool)
     foot_x = np.zeros((steps, num_envs, 2))
     alive_log = np.zeros((steps, num_envs), dtype=bool)
-    alive = torch.ones(num_envs, dtype=torch.bool)
-    obs = vec.get_observations()
-    try:
-        with torch.inference_mode():
-            for k in range(steps):
-                obs, _, dones, _ = vec.step(loaded.policy(obs))
-                alive &= ~dones.bool().cpu()  # a world that ended in this step shows its reset state
-                contact[k] = env.robot.contact_flags()[:, :2].cpu().numpy()
-                foot_x[k] = env.robot.foot_pos_w[:, :, 0].cpu().numpy()
-                alive_log[k] = alive.numpy()
-                if not alive.any():
-                    break
-    finally:
-        env.close()
+    for k, alive in mean_action_steps(loaded, env, steps):
+        contact[k] = env.robot.contact_flags()[:, :2].cpu().numpy()
+        foot_x[k] = env.robot.foot_pos_w[:, :, 0].cpu().numpy()
+        alive_log[k] = alive.numpy()
     return contact, foot_x, alive_log, env.step_dt
 
 

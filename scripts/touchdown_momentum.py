@@ -31,7 +31,6 @@ import argparse
 import json
 
 import numpy as np
-import torch
 
 
 def rollout_touchdowns(checkpoint: str, terrain: str, difficulty: float, num_envs: int, seconds: float,
@@ -40,50 +39,39 @@ def rollout_touchdowns(checkpoint: str, terrain: str, difficulty: float, num_env
     CoM velocity [m/s] and the planner's phase, all at the control step before the contact; per
     planner step start, its orbital energy ``energy_plus`` [m^2/s^2]; the orbit's ``E_star`` and the
     number of worlds that ended in the rollout."""
-    from robot_rl.envs.vecenv import RslRlVecEnv
     from robot_rl.tools.gait import touchdowns
-    from robot_rl.tools.loading import diagnostic_env, load_policy
+    from robot_rl.tools.loading import diagnostic_env, load_policy, mean_action_steps
 
     loaded = load_policy(checkpoint, device, overrides=overrides)
     env = diagnostic_env(loaded, num_envs, terrain, difficulty, seconds + 1.0, device, pushes=pushes)
     if env.reference is None:
         env.close()
         raise ValueError(f"{checkpoint}: its task ({loaded.run_cfg.task}) has no planner, so no u_des to land on")
-    vec, planner = RslRlVecEnv(env), env.reference.planner
+    planner = env.reference.planner
     steps = round(seconds / env.step_dt)
+    # after the worlds have all ended the arrays stay zero and not alive: no touchdown is counted there
     contact = np.zeros((steps, num_envs, 2), dtype=bool)
     u_des, com_vz, phase = (np.zeros((steps, num_envs)) for _ in range(3))
     alive_log = np.zeros((steps, num_envs), dtype=bool)
-    alive = torch.ones(num_envs, dtype=torch.bool)
     settle = max(1, round(settle_s / env.step_dt))  # also: step 0 has no step before it
     energy = []
-    obs = vec.get_observations()
-    try:
-        with torch.inference_mode():
-            for k in range(steps):
-                obs, _, dones, _ = vec.step(loaded.policy(obs))
-                alive &= ~dones.bool().cpu()  # a world that ended in this step shows its reset state
-                contact[k] = env.robot.contact_flags()[:, :2].cpu().numpy()
-                u_des[k] = planner.output.u_des.cpu().numpy()
-                com_vz[k] = env.robot.com_vel_w[:, 2].cpu().numpy()
-                phase[k] = ((env.episode_time_s - planner.t_step_start) / planner.T_s).cpu().numpy()
-                alive_log[k] = alive.numpy()
-                started = planner.output.foot_switch.bool().cpu() & alive
-                if k >= settle and started.any():  # boolean indexing copies the live buffer's values
-                    energy.append(planner.energy_plus.cpu().numpy()[started.numpy()])
-                if not alive.any():
-                    steps = k + 1
-                    break
-    finally:
-        env.close()
-    events = touchdowns(contact[:steps], min_air_steps=max(1, round(min_air_s / env.step_dt)))
+    for k, alive in mean_action_steps(loaded, env, steps):
+        contact[k] = env.robot.contact_flags()[:, :2].cpu().numpy()
+        u_des[k] = planner.output.u_des.cpu().numpy()
+        com_vz[k] = env.robot.com_vel_w[:, 2].cpu().numpy()
+        phase[k] = ((env.episode_time_s - planner.t_step_start) / planner.T_s).cpu().numpy()
+        alive_log[k] = alive.numpy()
+        started = planner.output.foot_switch.bool().cpu() & alive
+        if k >= settle and started.any():  # boolean indexing copies the live buffer's values
+            energy.append(planner.energy_plus.cpu().numpy()[started.numpy()])
+    events = touchdowns(contact, min_air_steps=max(1, round(min_air_s / env.step_dt)))
     counted = events.any(axis=2)  # [T, N]: a touchdown of either foot
     counted[:settle] = False
-    counted &= alive_log[:steps]
+    counted &= alive_log
     t, w = np.nonzero(counted)
     return {"u_des": u_des[t - 1, w], "com_vz": com_vz[t - 1, w], "phase": phase[t - 1, w],
             "energy_plus": np.concatenate(energy) if energy else np.zeros(0), "E_star": planner.cfg.E_star,
-            "ended": int((~alive).sum())}
+            "ended": int((~alive_log[-1]).sum()) if steps else 0}
 
 
 def summarise(u_des: np.ndarray, com_vz: np.ndarray, phase: np.ndarray, energy_plus: np.ndarray,

@@ -13,12 +13,13 @@ import copy
 import logging
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Iterator, Sequence
 
 import torch
 
 from robot_rl.config import ConfigError, apply_overrides
 from robot_rl.envs.manager_based_env import EnvCfg, ManagerBasedRLEnv
+from robot_rl.envs.vecenv import RslRlVecEnv
 from robot_rl.sim import resolve_device
 from robot_rl.terrains import TerrainType
 from robot_rl.training.checkpoints import resolve_checkpoint
@@ -195,6 +196,27 @@ def diagnostic_env(loaded: LoadedPolicy, num_envs: int, terrain: str, difficulty
                              pushes=pushes)
     cfg.compile_reference = False
     return ManagerBasedRLEnv(cfg, device=device)
+
+
+@torch.inference_mode()
+def mean_action_steps(loaded: LoadedPolicy, env: ManagerBasedRLEnv, steps: int) -> Iterator[tuple[int, torch.Tensor]]:
+    """Roll a loaded policy's mean action in ``env`` for up to ``steps`` control steps, for the
+    analysis scripts that read the state after every step (``scripts/gait_stats.py``,
+    ``touchdown_momentum.py``): yields the step's index and ``alive`` [N] bool on the CPU, the worlds
+    whose first episode has not ended (a world that ended in this step shows its reset state; the
+    same tensor each time, updated in place). Stops once every world has ended and closes ``env``."""
+    vec = RslRlVecEnv(env)
+    alive = torch.ones(env.num_envs, dtype=torch.bool)
+    obs = vec.get_observations()
+    try:
+        for k in range(steps):
+            obs, _, dones, _ = vec.step(loaded.policy(obs))
+            alive &= ~dones.bool().cpu()
+            yield k, alive
+            if not alive.any():
+                break
+    finally:
+        env.close()
 
 
 def default_num_envs(device: str) -> int:
