@@ -276,9 +276,10 @@ def run_first_episodes(env: ManagerBasedRLEnv, policy: torch.nn.Module, track_en
     }
 
 
-def evaluate_case(loaded: LoadedPolicy, case: EvalCase, num_envs: int, device: str, *, lin_vel_x: float = 0.6,
-                  max_time_s: float = 60.0, randomization: bool = True, seed: int = 0,
-                  pushes: bool = False) -> CaseResult:
+def evaluate_case(loaded: LoadedPolicy, case: EvalCase, num_envs: int, device: str, *,
+                  lin_vel_x: float = PROTOCOL["lin_vel_x"], max_time_s: float = PROTOCOL["max_time_s"],
+                  randomization: bool = PROTOCOL["randomization"], seed: int = 0,
+                  pushes: bool = PROTOCOL["pushes"]) -> CaseResult:
     """Run one checkpoint on one case (a fresh env of the checkpoint's task)."""
     t0 = time.time()
     cfg = evaluation_env_cfg(loaded.run_cfg.env, num_envs, parse_terrain(case.terrain), case.difficulty,
@@ -395,9 +396,10 @@ def plot_tracking(trace: dict[str, list[float]], title: str, path: Path) -> Path
 
 
 def evaluate(checkpoints: Sequence[tuple[str, str | Path]], cases: Sequence[EvalCase], out_dir: str | Path,
-             num_envs: int | None = None, device: str = "auto", lin_vel_x: float = 0.6, max_time_s: float = 60.0,
-             randomization: bool = True, seed: int | Sequence[int] = 0, plots: bool = True,
-             overrides: Sequence[str] = (), pushes: bool = False) -> dict:
+             num_envs: int | None = None, device: str = "auto", lin_vel_x: float = PROTOCOL["lin_vel_x"],
+             max_time_s: float = PROTOCOL["max_time_s"], randomization: bool = PROTOCOL["randomization"],
+             seed: int | Sequence[int] = 0, plots: bool = True, overrides: Sequence[str] = (),
+             pushes: bool = PROTOCOL["pushes"]) -> dict:
     """Evaluate labelled checkpoints on every case; writes the tables and plots, returns their paths
     and the results (``{"paths": ..., "results": [CaseResult], "pooled": [PooledResult], "plots": [...]}``).
 

@@ -22,6 +22,7 @@ from robot_rl.envs.manager_based_env import EnvCfg, ManagerBasedRLEnv
 from robot_rl.envs.vecenv import RslRlVecEnv
 from robot_rl.sim import resolve_device
 from robot_rl.terrains import TerrainType
+from robot_rl.tools.results_file import PROTOCOL
 from robot_rl.training.checkpoints import resolve_checkpoint
 from robot_rl.training.train import TrainCfg, build_runner, load_run_cfg
 
@@ -135,11 +136,11 @@ def evaluation_env_cfg(
     num_envs: int,
     terrain: TerrainType | None = None,
     difficulty: float | None = None,
-    lin_vel_x: float | None = 0.6,
-    max_time_s: float | None = 60.0,
-    randomization: bool = True,
+    lin_vel_x: float | None = PROTOCOL["lin_vel_x"],
+    max_time_s: float | None = PROTOCOL["max_time_s"],
+    randomization: bool = PROTOCOL["randomization"],
     seed: int | None = None,
-    pushes: bool = False,
+    pushes: bool = PROTOCOL["pushes"],
 ) -> EnvCfg:
     """A copy of a run's env config set up for evaluation (the paper's Table I protocol).
 
