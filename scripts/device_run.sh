@@ -189,6 +189,9 @@ if [ "$PHASE" = eval ]; then
     [ -f "$ckpt" ] || { echo "eval: no checkpoint $ckpt (carry its folder)"; exit 2; }
     [ -f "$(dirname "$ckpt")/config.yaml" ] || { echo "eval: no config.yaml beside $ckpt (copy its run's)"; exit 2; }
   done
+  # an earlier eval call's tables on this warm machine go first: the check below would otherwise
+  # return them as this call's when this evaluation fails (the fiftieth session's bad override did)
+  rm -rf $W/eval_tables
   table1_eval "$EVAL_CHECKPOINTS" $W/eval_tables  # (prints its log's tail if the evaluation fails)
   return_warp_cache
   [ -f $W/eval_tables/results.json ] || { echo "eval: no tables came out (the log's tail is above)"; exit 5; }

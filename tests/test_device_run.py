@@ -399,6 +399,12 @@ def test_eval_phase_returns_the_tables_of_two_carried_checkpoints(tmp_path):
     assert results["columns"] == ["student", "baseline"] and results["rows"] == ["Flat (easy)"]
     assert all(d["num_envs"] == 2 for d in results["details"])
     assert "| Flat (easy) |" in (tmp_path / "out1" / "eval_table.md").read_text()
+    # the same warm machine, an evaluation that fails (an unknown config key): no tables come back,
+    # not even the first call's
+    failed = _run(["eval", "300"], tmp_path / "w1", tmp_path / "out1b", EVAL_CHECKPOINTS=f"student={student}",
+                  EVAL_OVERRIDES="env.events.push.params.no_such_key=1", **cases)
+    assert failed.returncode == 5 and "unknown key" in failed.stdout, failed.stdout[-2000:]
+    assert not (tmp_path / "out1b" / "eval_results.json").exists()
     lone = tmp_path / "lone"
     lone.mkdir()
     shutil.copy(student, lone / student.name)
