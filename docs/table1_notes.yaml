@@ -6,9 +6,10 @@
 #     no_momentum=docs/device/eval_no_momentum4168_h100_4096.json:no_momentum
 #     no_momentum=docs/device/eval_no_momentum_seed1_4168_h100_4096.json:no_momentum
 #     fixed_T=docs/device/eval_fixed_T4270_h200_4096.json:fixed_T
+#     fixed_T/slow_noise_ramp=docs/device/eval_fixed_T_slow_ramp4224_h200_4096.json:fixed_T_slow_ramp
 #     proposed=docs/device/eval_finetune5981_h100_4096.json:proposed
 #     proposed=docs/device/eval_proposed_seed1_5981_h100_4096.json:proposed_seed1
-#     --ppo-iterations baseline=4360 --notes docs/table1_notes.yaml --out docs/table1.md
+#     --ppo-iterations baseline=4360 fixed_T/slow_noise_ramp=7976 --notes docs/table1_notes.yaml --out docs/table1.md
 
 baseline: >-
   Trained in two plain runs on one NVIDIA H100 80GB HBM3 at commit 220bcd4 on 2026-12-14:
@@ -57,9 +58,28 @@ fixed_T: >-
   phase and the teacher's action about as well as the teacher's own inputs do
   (`docs/device/privileged_observability_s44_cpu.txt`); the finetune's course completion fell from
   0.76 to 0.03 as its observation noise rose (`docs/training.md`, `runs/fixed_T_seed4_s44/`). With
-  the noise raised over 3000 iterations instead of 600, the same student kept walking: at 1584
-  iterations, with half the noise, it completes 16 / 11 / 13 / 0 of 16 courses on the CPU
-  (`runs/fixed_T_slow_ramp_s49/`, `docs/device/eval_fixed_T_slow_ramp1583_cpu16.md`).
+  the noise raised over 3000 iterations instead of 600, the same student kept walking: the next
+  column.
+
+fixed_T/slow_noise_ramp: >-
+  The fixed-T column's recipe with one change in the finetune: its observation noise reaches full
+  scale after 3000 iterations instead of 600 (`env.curriculum.policy_noise.params.ramp_steps=72000`;
+  the paper gives no schedule). Same start as that column's finetune (the seed-4 pipeline's
+  distilled student with its teacher's critic, `runs/fixed_T_seed4_s44/`), same config and training
+  seed, one plain run: 1584 iterations on an NVIDIA H100 80GB HBM3 (commit 9e5c1c9, 2026-12-23, 460
+  s), then 2641 on an NVIDIA H200 (commit dcef460, 2026-12-24, 688 s), 4225 finetune iterations in
+  all against the column's 4271 (the last call's budget stopped it 46 short); its PPO iterations
+  count the 3751 of the shared teacher. Its course completion in training stayed at 0.56-0.72
+  (250-iteration windows) while the curriculum reached the top level (8.99 from iteration 3500) at
+  full noise from 3000, where the 600-iteration ramp's fell to 0.03 below level 1
+  (`runs/fixed_T_slow_ramp_s50/`, `docs/figures/finetune_fixed_T_slow_ramp_s50.png`). One iteration
+  earlier, `model_4223.pt` scored 0.999 / 0.999 / 0.939 / 0.975 on the same courses
+  (`docs/device/eval_fixed_T_slow_ramp4223_h200_4096.json`): one PPO update moved height-varying mid
+  by 60 worlds. Its height-varying failures: on mid 142 of 189 stalled, the rest CoM below the
+  feet; on high 46 of 105 CoM below the feet, 26 stalled, the rest off the course or on the torso.
+  It is within 5 worlds of the paper's fixed-T column on flat stones, passes it on height-varying high (0.974 against 0.879) and falls short on mid (0.954 against
+  0.999). The other columns were not trained with this ramp. Shipped as
+  `policies/g1_stones_fixed_T_slow_ramp/`.
 
 proposed: >-
   Two training seeds of the same recipe, their 4096 worlds per case pooled: seed 42 (2026-12-13,

@@ -122,6 +122,43 @@ def test_a_several_seed_evaluation_counts_its_pooled_worlds(tmp_path):
     assert set(read_column("proposed", str(path)).num_envs.values()) == {128}
 
 
+def test_a_variant_column_follows_the_column_it_varies_with_its_figures_title_note_and_budget(tmp_path, capsys):
+    """``fixed_T/slow_noise_ramp``: another recipe of the fixed-T ablation shown beside its column."""
+    proposed = _results(tmp_path / "p.json", "proposed", RATES, _pipeline(1000, 3000))
+    ablation = _results(tmp_path / "t.json", "fixed_T", {r: 0.0 for r in ROWS}, _pipeline(1000, 1000))
+    plain = {"checkpoint": "runs/slow/model_2999.pt", "iteration": 2999, "pipeline_stages": None}
+    slow = _results(tmp_path / "s.json", "slow", {r: 0.9 for r in ROWS}, plain)
+    notes = tmp_path / "notes.yaml"
+    notes.write_text("fixed_T/slow_noise_ramp: Noise over 3000 iterations.\n")
+    # given before its column and the proposed one, it still prints right after fixed T
+    main([f"fixed_T/slow_noise_ramp={slow}:slow", f"proposed={proposed}", f"fixed_T={ablation}",
+          "--ppo-iterations", "fixed_T/slow_noise_ramp=3500", "--notes", str(notes)])
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == ("| terrain | end-to-end baseline | fixed u_des = 0 | fixed T = 0.4 | "
+                        "fixed T = 0.4, slow noise ramp | proposed |")
+    assert lines[1] == "| --- |" + " ---: |" * 5
+    # the fixed-T column's paper figures beside the variant's own rates
+    assert lines[5] == ("| Height-varying (high) | not trained (0) | not trained (0.941) | 0.000 (0.879) | "
+                        "0.900 (0.879) | 0.250 (0.972) |")
+    line = next(ln for ln in lines if ln.startswith("- **fixed T = 0.4, slow noise ramp**"))
+    assert "PPO iterations: 3500, 88% of the proposed column's 4000" in line
+    assert line.endswith("Noise over 3000 iterations.")
+    # without variants the table keeps the paper's four columns
+    main([f"proposed={proposed}"])
+    assert capsys.readouterr().out.splitlines()[0].count("|") == 6
+
+
+@pytest.mark.parametrize("name, message", [
+    ("fixed_u/slow", "unknown column 'fixed_u/slow'"),
+    ("fixed_T/Slow Ramp", "lower-case words joined by '_'"),
+    ("fixed_T/", "lower-case words joined by '_'"),
+])
+def test_a_bad_variant_name_is_refused_saying_what_to_give(tmp_path, name, message):
+    full = _results(tmp_path / "y.json", "proposed", RATES, {})
+    with pytest.raises(ConfigError, match=message):
+        read_column(name, str(full))
+
+
 def test_a_notes_file_gives_each_column_its_note_and_a_note_replaces_an_entry(tmp_path, capsys):
     proposed = _results(tmp_path / "p.json", "proposed", RATES, _pipeline(1000, 3000))
     ablation = _results(tmp_path / "t.json", "fixed_T", {r: 1.0 for r in ROWS}, _pipeline(1000, 1000))

@@ -19,6 +19,12 @@ same evaluation given twice is refused (the same worlds counted twice), and so i
 Table I's protocol (``protocol_departures``: pushes kept, changed configs, another command, time
 limit, startup randomisation or difficulty), whose numbers would not compare with the paper's.
 
+A recipe beside a column (``fixed_T/slow_noise_ramp=...``: the same ablation trained another way)
+is a column of its own, printed after the one it varies, with that column's paper figures beside it
+and a title that names the variant ("fixed T = 0.4, slow noise ramp"); it is pooled, noted and
+budgeted like any column, so the paper's four stay as they were trained while the variant shows
+what another recipe does.
+
 A column's own story (how its run started, what else was tried) goes in ``--note COLUMN=TEXT`` or,
 so the table can be built again from files in the repository, in a YAML file of ``column: text``
 entries given as ``--notes`` (``docs/table1_notes.yaml`` holds the shipped table's; a ``--note``
@@ -28,6 +34,7 @@ replaces that column's entry).
 from __future__ import annotations
 
 import argparse
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -50,8 +57,40 @@ PAPER = {  # PLANC Table I (numbers page): success rate over 4096 envs
     "fixed_T": (1.0, 1.0, 0.999, 0.879),
     "proposed": (1.0, 1.0, 1.0, 0.972),
 }
+VARIANT_NAME = re.compile(r"^[a-z0-9]+(_[a-z0-9]+)*$")
+"""A variant's name after ``COLUMN/``: lower-case words joined by ``_`` (its title spells them out)."""
 PPO_STAGES = ("teacher", "finetune")
 """Pipeline stages trained by PPO (the distillation is behaviour cloning)."""
+
+
+def split_column_name(name: str) -> tuple[str, str | None]:
+    """``"fixed_T/slow_noise_ramp"`` -> ``("fixed_T", "slow_noise_ramp")``, ``"proposed"`` -> ``("proposed", None)``.
+
+    Raises ConfigError, saying what to give, on a base that is not one of ``COLUMNS`` or a variant name
+    that is not lower-case words joined by ``_``."""
+    base, sep, variant = name.partition("/")
+    if base not in COLUMNS:
+        raise ConfigError(f"unknown column '{name}'; Table I's columns are {', '.join(COLUMNS)} "
+                          "(a variant of one: COLUMN/variant_name, e.g. fixed_T/slow_noise_ramp)")
+    if sep and not VARIANT_NAME.match(variant):
+        raise ConfigError(f"column '{name}': name the variant in lower-case words joined by '_' "
+                          "(e.g. fixed_T/slow_noise_ramp)")
+    return base, (variant if sep else None)
+
+
+def column_title(name: str) -> str:
+    """The table's heading for a column or a variant of one ("fixed T = 0.4, slow noise ramp")."""
+    base, variant = split_column_name(name)
+    return COLUMN_TITLES[base] + (f", {variant.replace('_', ' ')}" if variant else "")
+
+
+def column_order(names: Sequence[str]) -> list[str]:
+    """The paper's order, each variant right after the column it varies (variants in the order given)."""
+    ordered = []
+    for base in COLUMNS:
+        ordered += [n for n in names if n == base]
+        ordered += [n for n in names if n != base and split_column_name(n)[0] == base]
+    return ordered
 
 
 def protocol_departures(settings: dict) -> list[str]:
@@ -72,7 +111,7 @@ class Column:
     """One evaluated column: its success rates and where they came from."""
 
     name: str
-    """One of ``COLUMNS``."""
+    """One of ``COLUMNS``, or a variant of one (``"fixed_T/slow_noise_ramp"``)."""
     rates: dict[str, float]
     """Table I row -> success rate."""
     num_envs: dict[str, int]
@@ -99,8 +138,7 @@ def _stage_phrase(stage: str, entry: dict) -> str:
 
 def read_column(name: str, spec: str) -> Column:
     """A column from ``results.json`` or ``results.json:label``."""
-    if name not in COLUMNS:
-        raise ConfigError(f"unknown column '{name}'; Table I's columns are {', '.join(COLUMNS)}")
+    split_column_name(name)  # a name that is no column says so before any file is read
     p, data, label = read_results_column(spec, name, first_by_default=True)
     rates = {row: float(v) for row, v in data["success_rate"][label].items() if row in ROWS}
     missing = [row for row in ROWS if row not in rates]
@@ -169,19 +207,22 @@ def _provenance(col: Column) -> str:
 
 def format_table(columns: dict[str, Column], ppo_iterations: dict[str, int] | None = None,
                  notes: dict[str, str] | None = None) -> str:
-    """Markdown: the four rows, each column's rate with the paper's in brackets, then provenance.
+    """Markdown: the four rows, each column's rate with the paper's in brackets (a variant's: the column
+    it varies), then provenance. The paper's four columns always show ("not trained" when absent);
+    variants show only when given.
 
     ``ppo_iterations`` overrides a column's PPO iterations (e.g. a baseline trained in two plain runs
     whose first stage the evaluation does not know about); ``notes`` adds a sentence to a column's
     provenance line (what trained it where the evaluation's record does not say)."""
     ppo = {n: c.ppo_iterations for n, c in columns.items()}
     ppo.update(ppo_iterations or {})
-    head = ["terrain"] + [COLUMN_TITLES[c] for c in COLUMNS]
-    lines = ["| " + " | ".join(head) + " |", "| --- |" + " ---: |" * len(COLUMNS)]
+    shown = column_order(list(COLUMNS) + [n for n in columns if n not in COLUMNS])
+    head = ["terrain"] + [column_title(c) for c in shown]
+    lines = ["| " + " | ".join(head) + " |", "| --- |" + " ---: |" * len(shown)]
     for i, row in enumerate(ROWS):
         cells = [row]
-        for c in COLUMNS:
-            paper = f"({PAPER[c][i]:g})"
+        for c in shown:
+            paper = f"({PAPER[split_column_name(c)[0]][i]:g})"
             cells.append(f"{columns[c].rates[row]:.3f} {paper}" if c in columns else f"not trained {paper}")
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "robot_rl's success rate over the worlds below, each run until its first termination, no pushes, "
@@ -190,7 +231,7 @@ def format_table(columns: dict[str, Column], ppo_iterations: dict[str, int] | No
     of_ref = ""
     if ref and "proposed" in columns and columns["proposed"].policies and "proposed" not in (ppo_iterations or {}):
         of_ref = f" (the mean of its {len(columns['proposed'].policies)} policies)"
-    for c in COLUMNS:
+    for c in shown:
         if c not in columns:
             continue
         col = columns[c]
@@ -202,10 +243,10 @@ def format_table(columns: dict[str, Column], ppo_iterations: dict[str, int] | No
             parts = [f"({i}) {_provenance(pol)}: " + " / ".join(f"{pol.rates[row]:.3f}" for row in ROWS) + "."
                      for i, pol in enumerate(col.policies, 1)]
             envs = "/".join(map(str, sorted(set(col.num_envs.values()))))
-            lines.append(f"- **{COLUMN_TITLES[c]}**: {len(col.policies)} policies pooled, {envs} worlds per case "
+            lines.append(f"- **{column_title(c)}**: {len(col.policies)} policies pooled, {envs} worlds per case "
                          f"in all. {' '.join(parts)}{budget}{note}")
         else:
-            lines.append(f"- **{COLUMN_TITLES[c]}**: {_provenance(col)}.{budget}{note}")
+            lines.append(f"- **{column_title(c)}**: {_provenance(col)}.{budget}{note}")
     return "\n".join(lines) + "\n"
 
 
@@ -233,7 +274,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="robot-rl table1", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("columns", nargs="+", metavar="COLUMN=RESULTS_JSON[:LABEL]",
-                   help=f"columns: {', '.join(COLUMNS)}; a column given several times pools its policies")
+                   help=f"columns: {', '.join(COLUMNS)}, or a variant of one (COLUMN/variant_name); a column "
+                        "given several times pools its policies")
     p.add_argument("--ppo-iterations", nargs="*", default=[], metavar="COLUMN=N",
                    help="a column's PPO iterations when its evaluation does not record them all")
     p.add_argument("--note", nargs="*", default=[], metavar="COLUMN=TEXT",
@@ -258,8 +300,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     overrides = {}
     for item in a.ppo_iterations:
         name, sep, n = item.partition("=")
-        if not sep or not n.isdigit() or name not in COLUMNS:
-            p.error(f"--ppo-iterations '{item}': give COLUMN=N with COLUMN one of {', '.join(COLUMNS)}")
+        if not sep or not n.isdigit() or name not in columns:
+            p.error(f"--ppo-iterations '{item}': give COLUMN=N for a column given ({', '.join(columns)})")
         overrides[name] = int(n)
     try:
         notes = read_notes(a.notes, list(columns)) if a.notes else {}
