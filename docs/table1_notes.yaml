@@ -77,9 +77,9 @@ fixed_T/slow_noise_ramp: >-
   (`docs/device/eval_fixed_T_slow_ramp4223_h200_4096.json`): one PPO update moved height-varying mid
   by 60 worlds. Its height-varying failures: on mid 142 of 189 stalled, the rest CoM below the
   feet; on high 46 of 105 CoM below the feet, 26 stalled, the rest off the course or on the torso.
-  It is within 5 worlds of the paper's fixed-T column on flat stones, passes it on height-varying high (0.974 against 0.879) and falls short on mid (0.954 against
-  0.999). The other columns were not trained with this ramp. Shipped as
-  `policies/g1_stones_fixed_T_slow_ramp/`.
+  It is within 5 worlds of the paper's fixed-T column on flat stones, passes it on height-varying
+  high (0.974 against 0.879) and falls short on mid (0.954 against 0.999). The other columns were
+  not trained with this ramp. Shipped as `policies/g1_stones_fixed_T_slow_ramp/`.
 
 proposed: >-
   Two training seeds of the same recipe, their 4096 worlds per case pooled: seed 42 (2026-12-13,
