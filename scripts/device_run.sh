@@ -216,9 +216,14 @@ elif [ "$PHASE" = train ]; then
     fi
   fi
   eval_s=${EVAL_S:-0}  # seconds kept for the Table I evaluation of the run's last checkpoint (0: none)
-  train_s=$(( $(left) - 60 - eval_s ))
+  call_left=$(left)
+  train_s=$(( call_left - 60 - eval_s ))
   [ "$train_s" -ge 0 ] || train_s=0  # a call too short for the 60 s kept for packing: one iteration
-  echo "$name: $train_s s ($args)"
+  # the arithmetic in the log: the fiftieth session's call asked for `train 215` with EVAL_S=150
+  # and got 4 s of training, one iteration
+  echo "$name: $train_s s of training ($call_left s left in the call - 60 s kept for packing - EVAL_S $eval_s s; $args)"
+  [ "$train_s" -ge 60 ] || echo "warning: only $train_s s of training (an iteration at 4096 worlds takes ~0.25 s on an H100," \
+    "the first a few seconds); give the call more seconds or a smaller EVAL_S"
   guarded python -m robot_rl train $args log_root=$folder env.num_envs=$NUM_ENVS max_time_s=$train_s \
     agent.save_interval=50 ${EXTRA_OVERRIDES:-} > $W/train.log 2>&1 || rc=$?
   run_folder=$(ls -d "$folder"/*/*/ | head -n 1)

@@ -149,6 +149,10 @@ def test_train_phase_runs_resumes_and_starts_a_run_from_another(tmp_path):
     flat = _run(["train", "75"], tmp_path / "w1", tmp_path / "out1", RUN_NAME="baseline_flat",
                 TRAIN_ARGS="configs/baseline_flat.yaml")
     assert flat.returncode == 0, flat.stdout[-2000:] + flat.stderr[-2000:]
+    # the log spells out where the call's seconds went, and says when little is left to train
+    assert re.search(r"baseline_flat: \d+ s of training \(\d+ s left in the call - 60 s kept for packing - EVAL_S 0 s;",
+                     flat.stdout), flat.stdout[-2000:]
+    assert "warning: only" in flat.stdout
     (run, ckpts), = _parts_runs(tmp_path / "out1").items()
     assert run.startswith("baseline_flat/baseline_flat/") and len(ckpts) == 1  # the last checkpoint only
     first_it = int(ckpts[0][len("model_"):-3])
