@@ -161,16 +161,16 @@ table1_eval() {  # table1_eval "<label>=<checkpoint or run> ..." <destination>: 
   # (EVAL_ENVS worlds per case, EVAL_TERRAINS, EVAL_DIFFICULTIES, EVAL_MAX_TIME_S, EVAL_SEEDS) until 40 s before
   # the deadline, its tables copied to <destination>, which travels inside the returned parts
   # (several checkpoints, split on spaces, share the cases' courses). An earlier call's tables on a
-  # warm machine go first, so a failed evaluation copies none
-  rm -rf $W/eval
+  # warm machine go first, in $W/eval and in <destination> (a resumed run carries its previous
+  # call's there; they stay in the old parts), so a failed evaluation leaves none to be taken for
+  # this call's: the fiftieth session's eval call with a bad override returned the previous one's
+  rm -rf $W/eval "$2"
   timeout $(( $(left) - 40 )) python -m robot_rl evaluate $1 --num-envs $EVAL_ENVS \
     --max-time-s ${EVAL_MAX_TIME_S:-60} --terrains ${EVAL_TERRAINS:-flat height up_stairs down_stairs} \
     ${EVAL_DIFFICULTIES:+--difficulties $EVAL_DIFFICULTIES} ${EVAL_OVERRIDES:+--override $EVAL_OVERRIDES} \
     ${EVAL_SEEDS:+--seed $EVAL_SEEDS} ${EVAL_PUSHES:+--pushes} \
     --out $W/eval > $W/eval.log 2>&1 || tail -n 5 $W/eval.log
-  # a resumed run carries its previous call's tables in <destination>: replace them (cp -r into an
-  # existing folder would nest the new tables in <destination>/eval; the old ones stay in the old parts)
-  [ -d $W/eval ] && rm -rf "$2" && cp -r $W/eval "$2"
+  [ -d $W/eval ] && cp -r $W/eval "$2"
 }
 
 unpack_run() {  # unpack_run <parts folder> <run name>: the returned parts of a train call into $W/runs; prints its run folder
@@ -189,9 +189,6 @@ if [ "$PHASE" = eval ]; then
     [ -f "$ckpt" ] || { echo "eval: no checkpoint $ckpt (carry its folder)"; exit 2; }
     [ -f "$(dirname "$ckpt")/config.yaml" ] || { echo "eval: no config.yaml beside $ckpt (copy its run's)"; exit 2; }
   done
-  # an earlier eval call's tables on this warm machine go first: the check below would otherwise
-  # return them as this call's when this evaluation fails (the fiftieth session's bad override did)
-  rm -rf $W/eval_tables
   table1_eval "$EVAL_CHECKPOINTS" $W/eval_tables  # (prints its log's tail if the evaluation fails)
   return_warp_cache
   [ -f $W/eval_tables/results.json ] || { echo "eval: no tables came out (the log's tail is above)"; exit 5; }
